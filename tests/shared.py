@@ -175,3 +175,11 @@ def run_cli_with_stand_ins(argv) -> int:
     mc.quick_verify = SlowVerify(seconds)
     vp.verify_design = lambda rig, hz, mode, quick: fake_verify_design(rig, hz, mode, quick, seconds)
     return main(list(argv[1:]))
+
+
+def imported(names) -> list[bool]:
+    """For a process-pool test: which of ``names`` were imported in the worker before this
+    call (a worker started by a fork server that preloaded them has them already)."""
+    import sys
+
+    return [n in sys.modules for n in names]

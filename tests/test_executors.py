@@ -37,6 +37,30 @@ def test_map_chunks_keeps_the_order_on_a_process_pool():
     assert np.allclose(np.square(serial), items, rtol=1e-15, atol=1e-15)
 
 
+def test_workers_start_with_the_preloaded_modules(tmp_path):
+    # The fork server is one per process, so the check runs in a fresh interpreter. A
+    # module that cannot be imported is skipped by the fork server, not an error.
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = tmp_path / "probe.py"
+    script.write_text(
+        "import sys\n"
+        f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from design.study.executors import open_executor\n"
+        "from shared import imported\n"
+        "names = ['design.study.montecarlo', 'xml.dom.minidom']\n"
+        "if __name__ == '__main__':\n"
+        "    with open_executor(workers=2, preload=names[:1] + ['no_such_module_x']) as ex:\n"
+        "        print(ex.submit(imported, names).result())\n")
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    # preloaded: there before the task came; not preloaded (and not used by the pool): absent
+    assert r.stdout.strip() == "[True, False]"
+
+
 def test_map_chunks_reports_progress():
     seen = []
     map_chunks(np.sqrt, list(range(10)), chunk_size=3, progress=lambda d, t: seen.append((d, t)))

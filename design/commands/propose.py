@@ -223,7 +223,7 @@ def run(args) -> int:
 
     from ..report.markdown import table_lines
     from ..study.catalogue import load_catalogue, load_shaker
-    from ..study.executors import open_executor
+    from ..study.executors import DRAKE_PRELOAD, STUDY_PRELOAD, open_executor
     from ..study.proposal import result_dict
     from ..study.search import search
 
@@ -237,7 +237,8 @@ def run(args) -> int:
             ex = None
             if args.verify:  # connect first: an unreachable scheduler costs no search
                 stack.enter_context(c.terminate_as_interrupt())
-                ex = stack.enter_context(open_executor(workers=args.workers, dask=args.dask))
+                ex = stack.enter_context(open_executor(workers=args.workers, dask=args.dask,
+                                                      preload=STUDY_PRELOAD + DRAKE_PRELOAD))
             res = search(shaker, cat, top=args.top, exhaustive=args.exhaustive,
                          progress=lambda s: c.echo(f"  {s}"))
             result = result_dict(res)

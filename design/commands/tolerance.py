@@ -224,7 +224,7 @@ def _check(args) -> None:
 
 def run(args) -> int:
     from ..rig import load_rig
-    from ..study.executors import open_executor
+    from ..study.executors import DRAKE_PRELOAD, STUDY_PRELOAD, open_executor
     from ..study.environment import ENV_PARAMS, environment_interval
     from ..study.sensitivity import sensitivities
     from ..study.tolerance import MarginModel, tolerance_interval
@@ -249,7 +249,9 @@ def run(args) -> int:
     room = room_from_args(args) if (room_param in ENV_PARAMS or args.sensitivity) else None
     out: dict = {}
     try:
-        with c.terminate_as_interrupt(), open_executor(workers=args.workers, dask=args.dask) as ex:
+        with c.terminate_as_interrupt(), open_executor(
+                workers=args.workers, dask=args.dask,
+                preload=STUDY_PRELOAD + (DRAKE_PRELOAD if args.verify else ())) as ex:
             if room_param in ENV_PARAMS:
                 res = environment_interval(rig, room_param, room[0], room[1], bounds=bounds,
                                            points=args.points, executor=ex,

@@ -32,6 +32,14 @@ from typing import Any, Callable, Iterator, Sequence
 from ..errors import InputError
 
 
+# What a study's workers import (``open_executor(preload=...)``): the analytic studies, and
+# with Drake verification pydrake and the multibody model code as well.
+STUDY_PRELOAD = ("design.study.montecarlo", "design.study.verify_proposals")
+DRAKE_PRELOAD = ("pydrake.systems.framework", "pydrake.systems.analysis",
+                 "pydrake.multibody.plant", "pydrake.multibody.parsing",
+                 "design.multibody.model", "design.multibody.sweep", "design.study.verify")
+
+
 class SerialExecutor(cf.Executor):
     """A ``concurrent.futures`` executor that runs each call at once, in this process."""
 
@@ -141,7 +149,8 @@ def _abort_pool(ex: cf.ProcessPoolExecutor) -> None:
 
 @contextlib.contextmanager
 def open_executor(workers: int | None = None, dask: str | None = None,
-                  dask_timeout: float = 5.0) -> Iterator[cf.Executor]:
+                  dask_timeout: float = 5.0,
+                  preload: Sequence[str] = ()) -> Iterator[cf.Executor]:
     """An executor for a study's chunks (see the module docstring); closed on exit.
 
     Parameters
@@ -155,6 +164,12 @@ def open_executor(workers: int | None = None, dask: str | None = None,
     dask_timeout : float
         Seconds to wait for the scheduler before giving up (a refused connection fails at
         once). Nothing has been computed or written when that fails.
+    preload : module names the fork server imports once, before it forks the workers (a
+        local pool only): each worker then starts with them imported instead of importing
+        them itself (pydrake and the model code: about 1.5 s of each worker's start, measured
+        on the Monte Carlo with ``--verify``). A module that fails to import is skipped there
+        and imported by the worker as usual. The fork server is one per process: the preload
+        of the first pool a process opens is the one it keeps.
 
     An exception inside the block (an interrupted study) stops a local pool at once: queued
     chunks are dropped and running ones ended (their results were not needed: a study's
@@ -176,7 +191,10 @@ def open_executor(workers: int | None = None, dask: str | None = None,
         return
     import multiprocessing
 
-    ex = cf.ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("forkserver"),
+    ctx = multiprocessing.get_context("forkserver")
+    if preload:
+        ctx.set_forkserver_preload(list(preload))
+    ex = cf.ProcessPoolExecutor(max_workers=n, mp_context=ctx,
                                 initializer=_watch_parent, initargs=(os.getpid(),))
     try:
         yield ex

@@ -163,8 +163,9 @@ def draw_samples(tolerances: Sequence[Tolerance], n: int, seed: int | None) -> n
 
 
 def quick_verify(rig: Rig) -> bool:
-    """The Drake verdict of one sample: ``verify_rig(rig, quick=True).verdict``."""
-    return bool(verify_rig(rig, quick=True).verdict)
+    """The Drake verdict of one sample: ``verify_rig(rig, quick=True).verdict`` (its sweeps
+    print no progress lines: the study's own line says how far it is)."""
+    return bool(verify_rig(rig, quick=True, progress=False).verdict)
 
 
 def evaluate_samples(X, rig: Rig, params: Sequence[str], verify=False) -> list[dict]:

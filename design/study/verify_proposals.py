@@ -37,7 +37,7 @@ def verify_design(rig: Rig, wobble_hz: float, wobble_mode: str, quick: bool) -> 
     modes = {"analytic_wobble_hz": wobble_hz, "analytic_wobble_mode": wobble_mode,
              "drake_wobble_hz": min(wob) if wob else None,
              "drake_modes": [m.to_json() for m in drake.modes]}
-    out = verify_rig(rig, quick=quick)
+    out = verify_rig(rig, quick=quick, progress=False)  # the study's own line tells progress
     return {"rig": rig.name, "verdict": bool(out.verdict), "summary": out.summary(),
             "reasons": list(out.reasons), "quick": bool(quick), "seconds": out.seconds,
             "result": out.to_json(), "modes": modes}
