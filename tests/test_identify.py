@@ -134,6 +134,49 @@ def test_compare_puts_points_on_their_branches_and_sees_the_isola(truth, clean):
     assert len(js["jumps_predicted"]) == 3
 
 
+def test_a_settled_step_just_past_the_loss_of_stability_is_on_its_orbit(truth, clean):
+    """Sweep a drops off the main curve where the main curve loses stability (a Neimark-
+    Sacker point). Put the steps after the drop back on the main curve's (now unstable)
+    orbit, marked settled, as a sweep whose dwell is too short to see the slow departure
+    does: compare puts them on the main curve, flagged, up to 0.5 Hz past the last stable
+    step (further: on no branch), and the isola's observation is as before. The same
+    amplitude after the sweep has dropped to the main curve's lower branch is on none."""
+    base = compare(truth, clean)
+    pred = base.prediction
+    a_rows = [k for k, p in enumerate(base.points) if p["sweep"] == "a"]
+    drop = next(j for j in base.jumps_predicted if j["sweep"] == "a" and j["direction"] == "down")
+    i = next(n for n, k in enumerate(a_rows) if base.points[k]["f_hz"] == drop["f_hz"])
+
+    def high_orbit(n):  # the unstable upper orbit of the main curve at sweep a's step n
+        k = a_rows[n]
+        amp = [float(pred.A[k, j]) for j in range(3)
+               if pred.slots[k][j] == "main_high" and not pred.stable[k, j]]
+        assert len(amp) == 1
+        return amp[0]
+
+    def rows_with(steps):
+        sweeps = [Sweep(s.label, s.f_hz.copy(), s.acc.copy()) for s in clean.sweeps]
+        for n, factor in steps.items():
+            sweeps[0].acc[n] = high_orbit(n) * factor
+        res = compare(truth, MeasuredData(sweeps))
+        return res, [p for p in res.points if p["sweep"] == "a"]
+
+    assert not any(p["past_stability_loss"] for p in base.points)
+    step = clean.sweeps[0].f_hz[1] - clean.sweeps[0].f_hz[0]
+    assert step == pytest.approx(0.25)
+    res, rows = rows_with({i: 1.003})
+    assert rows[i]["branch"] == "main" and rows[i]["past_stability_loss"]
+    assert rows[i]["rel_error"] == pytest.approx(0.003, abs=1e-9)
+    assert res.isola_observed_hz == base.isola_observed_hz
+    # 0.25, 0.5 and 0.75 Hz past the last stable step on the upper branch
+    _, rows = rows_with({i: 1.0, i + 1: 1.0, i + 2: 1.0})
+    assert [rows[n]["past_stability_loss"] for n in (i, i + 1, i + 2)] == [True, True, False]
+    assert rows[i + 2]["branch"] == "none"
+    # after the drop to the lower branch, the upper orbit's amplitude is no delay: a jump back
+    _, rows = rows_with({i + 1: 1.0})
+    assert rows[i + 1]["branch"] == "none" and not rows[i + 1]["past_stability_loss"]
+
+
 def test_compare_with_a_rig_far_off_sees_no_isola_and_says_why(clean):
     far = with_changes(paper_rig("table3"), stretch=0.2e-3)
     res = compare(far, clean)

@@ -11,7 +11,8 @@ DATA.csv is a measured-sweep file (docs/measured-data.md; `sweep --csv` writes t
 format). Each point is put on the stable solution nearest in amplitude (the main curve or
 the inner detached curve's lower branch), or on none when that one is further than the
 tolerance (--tol, relative; default max(5 %, 4 x the data's noise, estimated from the
-scatter of each sweep)). The jumps found in each sweep (a factor 1.5 between steps) are
+scatter of each sweep)); a point still on the orbit its sweep was following, up to 0.5 Hz
+past that orbit's loss of stability, is put on it and flagged (past_stability_loss). The jumps found in each sweep (a factor 1.5 between steps) are
 listed beside the predicted ones: the stepped sine on the rig's branches, each sweep started
 on the branch its first points sit on, stability by the monodromy of the multi-harmonic
 orbit (Neimark-Sacker points; folds from the harmonic balance), amplitudes with the
@@ -20,7 +21,7 @@ observed where a sweep has 3 or more settled consecutive points on its lower bra
 main curve at least 1.25x above.
 
 Units: Hz, m/s². JSON keys: points (sweep, f_hz, acc, branch, rel_error, nearest_acc,
-predicted_branch, predicted_acc, main_acc, settled, line), jumps_measured, jumps_predicted,
+predicted_branch, predicted_acc, main_acc, settled, past_stability_loss, line), jumps_measured, jumps_predicted,
 isola_observed, isola_observed_hz, isola_runs, tolerance, noise, predicted_inner_curve.
 
 examples:
@@ -52,6 +53,11 @@ def _print(res, rig) -> None:
         c.echo(f"  sweep {lab}: {sel[0]['f_hz']:g} -> {sel[-1]['f_hz']:g} Hz, {len(sel)} points: "
                f"{n['main']} on the main curve, {n['detached']} on the detached curve's lower "
                f"branch, {n['none']} on none")
+        past = [p for p in sel if p.get("past_stability_loss")]
+        if past:
+            where = ", ".join(f"{p['f_hz']:g}" for p in past)
+            c.echo(f"    {len(past)} of them still on the {past[0]['branch']} curve's orbit just "
+                   f"past its loss of stability ({where} Hz): the departure is slow there")
     for j in res.jumps_measured:
         c.echo(f"  measured jump, sweep {j['sweep']}: {j['direction']} at {j['f_before_hz']:g} -> "
                f"{j['f_hz']:g} Hz ({j['acc_before']:.4g} -> {j['acc_after']:.4g} m/s², "

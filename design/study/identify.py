@@ -51,7 +51,8 @@ from .inputs import model_inputs, rig_with, unit
 from .measured import MeasuredData
 from .lsq import (LOSSES, Solver, distinct_starts, intervals, merge_solutions, parse_box,
                   resolve_params, robust_variance, value_of)
-from .stepmodel import Corrections, Labels, MonodromyLabels, StepModel, make_labels
+from .stepmodel import (BRANCH_OF, DETACHED_LOWER, MAIN, MAIN_HIGH, MAIN_LOW, Corrections, Labels,
+                        MonodromyLabels, StepModel, make_labels)
 
 DEFAULT_PARAMS = ("stretch", "attachment.damping")
 NOISE_FLOOR = 1e-3  # smallest noise scale of ln a used by the robust loss
@@ -196,18 +197,32 @@ def observed_hz(runs: list[dict]) -> list[float] | None:
 def assign_points(pts, pred, tol: float) -> list[dict]:
     """Each point on the stable solution nearest in ln a ("main" or "detached": the inner
     curve's lower branch), or "none" when that one is more than ``tol`` (relative) away;
-    with the stepped-sine prediction beside it."""
+    with the stepped-sine prediction beside it. A point on no stable solution but on the
+    orbit its sweep was following, just past that orbit's loss of stability, is put on it
+    (``past_stability_loss``; :data:`SLOW_DEPARTURE_HZ`)."""
     rows = []
+    last: dict[int, tuple[str, float]] = {}  # sweep -> (slot, f_hz) of its last point on one
     for k in range(pts.n):
-        sol = pred.solutions(k)
-        cands = [(b, a) for b, a in sol if a > 0]
+        cands = [(pred.slots[k][j], float(pred.A[k, j])) for j in range(3)
+                 if pred.slots[k][j] is not None and pred.stable[k, j]
+                 and np.isfinite(pred.A[k, j]) and pred.A[k, j] > 0]
+        slot = None
         if cands:
-            b, a = min(cands, key=lambda t: abs(math.log(t[1] / pts.acc[k])))
+            slot, a = min(cands, key=lambda t: abs(math.log(t[1] / pts.acc[k])))
             rel = pts.acc[k] / a - 1.0
-            branch = b if abs(rel) <= tol else "none"
+            if abs(rel) > tol:
+                slot = None
         else:
-            a, rel, branch = None, None, "none"
-        main_acc = max([x for bb, x in sol if bb == "main"], default=None)
+            a, rel = None, None
+        sw = int(pts.sweep[k])
+        past = None if slot is not None else _past_stability_loss(pts, pred, k, tol, last.get(sw))
+        if past is not None:  # still on the orbit just past its loss of stability
+            slot, a = past
+            rel = pts.acc[k] / a - 1.0
+        elif slot is not None:
+            last[sw] = (slot, float(pts.f_hz[k]))
+        branch = "none" if slot is None else BRANCH_OF[slot]
+        main_acc = max([x for bb, x in pred.solutions(k) if bb == "main"], default=None)
         ok = np.isfinite(pred.acc[k]) and pred.slot[k] != "quasi_periodic"
         rows.append({"sweep": pts.labels[pts.sweep[k]], "f_hz": float(pts.f_hz[k]),
                      "acc": float(pts.acc[k]), "branch": branch,
@@ -216,19 +231,55 @@ def assign_points(pts, pred, tol: float) -> list[dict]:
                      "predicted_branch": pred.branch[k] if ok else "none",
                      "predicted_acc": float(pred.acc[k]) if ok else None,
                      "main_acc": main_acc, "settled": bool(pts.settled[k]),
+                     "past_stability_loss": past is not None,
                      "line": int(pts.line[k]) if pts.line[k] >= 0 else None})
     return rows
 
 
+# A step just past a loss of stability (a Neimark-Sacker point, where the orbit goes on,
+# unstable) may still sit on the orbit: near the point it repels so slowly that one step's
+# dwell does not show it, and the step may even be marked settled. The lumped Eq. (1) of the
+# Table 3 rig settles on the main curve at 35.75 Hz, 0.01 Hz past the exact law's point;
+# Drake stays 0.4 Hz past Floquet's (docs/verification.md §2). ``compare`` puts such a point
+# on the orbit it sits on (flagged ``past_stability_loss``) up to this far past the sweep's
+# last point on that orbit's stable part, and does not count it in an observation of the
+# isola.
+SLOW_DEPARTURE_HZ = 0.5
+# the roots that continue a slot's orbit (a main-curve pair is born or dies between steps)
+_CONTINUES = {MAIN_HIGH: (MAIN_HIGH, MAIN), MAIN: (MAIN, MAIN_HIGH, MAIN_LOW),
+              MAIN_LOW: (MAIN_LOW, MAIN), DETACHED_LOWER: (DETACHED_LOWER,)}
+
+
+def _past_stability_loss(pts, pred, k: int, tol: float, last):
+    """(slot, acceleration) of the unstable orbit continuing the one the sweep was on
+    (``last``: (slot, f_hz) of its last point on a stable solution) that point ``k`` sits
+    on within ``tol``, when ``k`` is at most SLOW_DEPARTURE_HZ past that point; else None."""
+    if last is None or abs(float(pts.f_hz[k]) - last[1]) > SLOW_DEPARTURE_HZ:
+        return None
+    best = None
+    for j in range(3):
+        name, a = pred.slots[k][j], float(pred.A[k, j])
+        if (name not in _CONTINUES.get(last[0], ()) or pred.stable[k, j]
+                or not np.isfinite(a) or a <= 0):
+            continue
+        err = abs(pts.acc[k] / a - 1.0)
+        if err <= tol and (best is None or err < best[0]):
+            best = (err, (name, a))
+    return None if best is None else best[1]
+
+
 def isola_runs(rows: list[dict], pts) -> list[dict]:
     """Runs of ≥ MIN_ISOLA_STEPS consecutive settled points of one sweep on the detached
-    curve's lower branch with the main curve ≥ MAIN_SEPARATION above: an observation."""
+    curve's lower branch (its stable part: a point still near the orbit past its loss of
+    stability does not extend a run) with the main curve ≥ MAIN_SEPARATION above: an
+    observation."""
     out = []
     for s, lab in enumerate(pts.labels):
         idx = pts.of(s)
         run: list[int] = []
         for k in list(idx) + [None]:
-            ok = k is not None and rows[k]["branch"] == "detached" and rows[k]["settled"] and (
+            ok = (k is not None and rows[k]["branch"] == "detached" and rows[k]["settled"]
+                  and not rows[k]["past_stability_loss"]) and (
                 rows[k]["main_acc"] is None or rows[k]["main_acc"] >= MAIN_SEPARATION * rows[k]["acc"])
             if ok:
                 run.append(k)
