@@ -211,6 +211,14 @@ def test_fit_recovers_the_rig_from_noisy_sweeps_and_reports_c1_as_barely_determi
     assert fit.fitted.attachment.stretch == pytest.approx(fit.params["attachment.stretch"].value)
 
 
+def test_a_fit_with_another_law_than_the_simulating_model_says_so(clean):
+    data = MeasuredData(_noisy(clean).sweeps, notes={"model": "lumped", "force": "cubic"})
+    fit = fit_sweeps(paper_rig("table3"), data, **FAST)
+    assert any("--law cubic" in n and "c1" in n for n in fit.notes)
+    fit = fit_sweeps(paper_rig("table3"), data, law="cubic", **FAST)
+    assert not any("provenance says" in n for n in fit.notes)
+
+
 def test_outliers_are_dropped_and_listed(clean):
     data = _noisy(clean, outliers=4, seed=3)
     fit = fit_sweeps(paper_rig("table3"), data, **FAST)

@@ -11,8 +11,8 @@ from design.errors import InputError
 from design.multibody.sweep import sweep_rig
 from design.rig import MODELS_DIR
 from design.study.measured import (G0, MeasuredData, Sweep, _perturb, read_sweeps,
-                                   simulate_measurement, sweep_from_result, wrap_degrees,
-                                   write_sweeps)
+                                   simulate_measurement, simulated_law, sweep_from_result,
+                                   wrap_degrees, write_sweeps)
 
 GOOD = """# a lab file: comments and blank lines are skipped
 # second comment
@@ -158,6 +158,22 @@ def test_cli_sweep_csv_round_trip_on_the_lumped_model(tmp_path, capsys):
     phase = np.degrees([st["acc_phase"] for st in steps])  # start from rest: φ0 = 0
     assert np.allclose(np.cos(np.radians(s.phase_deg - phase)), 1.0, atol=1e-12)
     assert any(c.startswith("{") and '"inputs"' in c for c in d.comments)  # provenance
+    assert simulated_law(d) == "cubic"  # the lumped model of `sweep` is Eq. (1)
+
+
+def test_the_simulating_models_law_is_read_from_the_provenance(tmp_path):
+    from design.io import provenance
+
+    sw = [Sweep("a", np.array([20.0, 20.5]), np.array([1.0, 1.1]))]
+    for inputs, law in (({"model": "lumped"}, "cubic"), ({"model": "lumped", "force": "exact"},
+                                                         "exact"),
+                        ({"model": "drake"}, "exact"), ({"rig": "x"}, None)):
+        path = tmp_path / "s.csv"
+        write_sweeps(path, sw, provenance(inputs))
+        assert simulated_law(read_sweeps(path)) == law, inputs
+    (tmp_path / "lab.csv").write_text("# bench 3, 14 May\nsweep,f_hz,acc\na,20,1.0\na,20.5,1.1\n")
+    assert simulated_law(read_sweeps(tmp_path / "lab.csv")) is None  # measured: nothing said
+    assert simulated_law(MeasuredData(sw, notes={"model": "lumped", "force": "exact"})) == "exact"
 
 
 def test_cli_sweep_csv_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):

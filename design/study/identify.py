@@ -48,7 +48,7 @@ from ..errors import InputError
 from ..rig import Rig
 from ..simulation.stepped import JUMP_RATIO, detect_jumps
 from .inputs import model_inputs, rig_with, unit
-from .measured import MeasuredData
+from .measured import MeasuredData, simulated_law
 from .lsq import (LOSSES, Solver, distinct_starts, intervals, merge_solutions, parse_box,
                   resolve_params, robust_variance, value_of)
 from .stepmodel import (BRANCH_OF, DETACHED_LOWER, MAIN, MAIN_HIGH, MAIN_LOW, Corrections, Labels,
@@ -461,6 +461,12 @@ def fit_sweeps(rig: Rig, data: MeasuredData, params: Sequence[str] | str = DEFAU
     x, jac, sols = _multistart(sol, screen * max(1, len(names) // 2), starts, seed)
     clock["screen and local fits"] = time.perf_counter()
     notes: list[str] = []
+    made = simulated_law(data)
+    if made is not None and made != law:
+        notes.append(f"the data's provenance says a model with the lines' {made} law simulated "
+                     f"them (sweep --model lumped is the cubic Eq. 1); fitted with the {law} "
+                     f"law, which biases the damping c1 by 20-40 % with an interval that does "
+                     f"not show it: fit with --law {made}")
     x, jac = _anchor_rounds(sol, model, corr, rig, x, jac, max_rounds if corr else 0, notes)
     clock["anchor rounds"] = time.perf_counter()
     x, jac = _reject_outliers(sol, x, jac, notes)

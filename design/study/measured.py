@@ -368,6 +368,34 @@ def sweep_rows(sweeps: Sequence[Sweep]) -> tuple[list[str], list[list]]:
     return header, rows
 
 
+def simulated_law(data: MeasuredData) -> str | None:
+    """The lines' force law of the model that simulated ``data``, when its provenance says
+    (``sweep --model lumped`` and :func:`simulate_measurement` on "lumped": "cubic", Eq. (1),
+    unless a force law is recorded; on "drake": "exact", the multibody model's lines); None
+    for measured data or a file that does not say."""
+    import json
+
+    found = [data.notes] if data.notes else []
+    for c in data.comments:
+        c = c.strip()
+        if c.startswith("{"):
+            try:
+                obj = json.loads(c)
+            except ValueError:
+                continue
+            if isinstance(obj, dict):
+                found.append(obj.get("inputs", obj) if isinstance(obj.get("inputs", obj), dict)
+                             else obj)
+    for d in found:
+        model = d.get("model")
+        if model == "lumped":
+            law = d.get("force", "cubic")
+            return law if law in ("cubic", "exact") else None
+        if model == "drake":
+            return "exact"
+    return None
+
+
 def write_sweeps(path: str | Path, sweeps: MeasuredData | Sequence[Sweep], prov: dict) -> None:
     """Write sweeps as one measured-sweep CSV, atomically, the provenance as '#' lines.
 
@@ -568,6 +596,7 @@ def simulate_measurement(rig, sweeps, *, model: str = "lumped", noise: float = 0
     out, notes = _perturb(clean, rng, float(noise), pn, int(outliers), float(outlier_factor),
                           int(missing))
     notes |= {"seed": seed, "model": model,
+              "force": sim_kw.get("force", "cubic") if model == "lumped" else "exact",
               "sweeps": [[f0, f1, st, s if isinstance(s, str) else "state"]
                          for f0, f1, st, s in specs]}
     data = MeasuredData(sweeps=out, source=None if path is None else str(path),
