@@ -69,12 +69,15 @@ def plot_comparison(cmp, title: str | None = None):
                         ls="none", ms=4, mfc="none", mec=col, mew=0.8, zorder=6,
                         label=f"sweep {lab}: {name}, not settled")
             seen.add(key)
-    ymax = ax.get_ylim()[1]
-    for j in cmp.jumps_predicted:
-        if j.get("f_model_hz"):
-            ax.axvline(j["f_model_hz"], color="0.5", ls=":", lw=0.9, zorder=1)
-            ax.text(j["f_model_hz"], 0.97 * ymax, f" {j['sweep']}: {j['f_model_hz']:.2f}",
-                    rotation=90, va="top", fontsize=6, color="0.35")
+    # the predicted boundaries: dotted lines, labelled on a top axis (clear of the legend)
+    marks = [(j["f_model_hz"], f"{j['sweep']}: {j['f_model_hz']:.2f}")
+             for j in cmp.jumps_predicted if j.get("f_model_hz")]
+    for f, _ in marks:
+        ax.axvline(f, color="0.5", ls=":", lw=0.9, zorder=1)
+    if marks:
+        top = ax.secondary_xaxis("top")
+        top.set_xticks([f for f, _ in marks], labels=[t for _, t in marks])
+        top.tick_params(labelsize=6, colors="0.35", rotation=90, length=3)
     for j in cmp.jumps_measured:
         ax.annotate("", xy=(j["f_hz"], j["acc_after"]), xytext=(j["f_before_hz"], j["acc_before"]),
                     arrowprops={"arrowstyle": "->", "color": "k", "lw": 0.8}, zorder=7)
