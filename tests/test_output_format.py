@@ -54,7 +54,7 @@ def test_propose_prints_readable_numbers_and_counts_once(tmp_path, capsys):
     # the search counts once (the progress line), not again in the table's header
     assert out.count(" combinations") == 1
     # every column that does not explain itself is explained under the table
-    for col in ("margin:", "worst:", "binding limit:"):
+    for col in ("margin:", "worst:", "Δ drift mm:", "isola Hz:", "binding limit:"):
         assert sum(line.strip().startswith(col) for line in out.splitlines()) == 1, col
     assert "1.91e-04-" not in out and " … " in out
 

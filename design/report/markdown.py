@@ -101,6 +101,10 @@ COLUMN_NOTES = [
     ("conv. margin, conv. worst", "the same by the converged multi-harmonic balance with the "
                                   "lines' exact law (the model the Drake orbits lie on); "
                                   "conv. worst is the ranking key"),
+    ("Δ drift mm", "the largest change of the effective Δ over the room's box (temperature, "
+                   "humidity and hours after assembly, the catalogue's [environment]; build "
+                   "tolerances apart), and that as a fraction of Δ"),
+    ("isola Hz", "the inner detached curve's band, fold to fold, at the nominal values"),
     ("start Hz", "frequency of the bench test's start from rest (middle of the stable lower "
                  "branch)"),
     ("jumps Hz up/down", "where stepping up / down from the start leaves the detached curve"),
