@@ -15,11 +15,14 @@ BRANCH_COLOURS = {"main": "tab:orange", "detached": "tab:blue", "none": "tab:red
 SWEEP_MARKERS = ("s", ">", "<", "o", "^", "v", "D", "P")
 
 
-def _frc_of(rig, f_lo: float, f_hi: float, frc=None):
+def _frc_of(rig, f_lo: float, f_hi: float):
+    """The rig's FRC for a figure, its line styles and special points from the Floquet
+    multipliers of Eq. (1)'s orbits (about 1 s): the slow flow would put the main curve's
+    Neimark-Sacker point 0.7 Hz from where the prediction's monodromy labels have it on the
+    Table 3 rig (36.4 against 35.74 Hz; Floquet 35.8 Hz), and the curve would contradict the
+    dotted boundary lines drawn over it."""
     rp = rig_params(rig)
-    if frc is None:
-        frc = rig_frc(rp, f_lo, f_hi, n=1500, floquet=False)
-    return rp, frc
+    return rp, rig_frc(rp, f_lo, f_hi, n=1500, floquet=True)
 
 
 def _sweep_marker(k: int) -> str:
@@ -43,7 +46,7 @@ def plot_comparison(cmp, title: str | None = None):
     pts = cmp.points
     f = np.array([p["f_hz"] for p in pts])
     lo, hi = max(1.0, f.min() - 1.0), f.max() + 1.0
-    rp, frc = _frc_of(cmp.rig, lo, hi, cmp.frc)
+    rp, frc = _frc_of(cmp.rig, lo, hi)
     fig, ax = plt.subplots(figsize=(8.5, 5.2))
     plot_frc(frc, ax=ax, rig_params=rp, title=title or f"{cmp.rig.name}: measured points "
              f"against the prediction (tolerance {cmp.tolerance:.0%})")
