@@ -696,32 +696,8 @@ def _mhb_system(rig: Rig, law: str):
 def _mhb_first_harmonic(sys, Om, r, H: int, p: Params) -> tuple[np.ndarray, np.ndarray]:
     """|Ω² Y_1| (the dimensionless acceleration's first harmonic) of the balance with the odd
     harmonics up to H at fixed Ω, by Newton from the first-harmonic solution r (batched over
-    the points); (values, converged)."""
-    from ..physics.mhb import Basis, harmonic_set, jacobian
-    from ..physics.hb import complex_amplitudes
-
-    bs = Basis(harmonic_set(max(1, H)), alias=sys.law.alias)
-    Ys, W, _ = complex_amplitudes(Om, r, p)
-    x = np.zeros((Om.size, bs.n))
-    ia, ib = bs.index(1, 0), bs.index(1, 1)
-    x[:, ia], x[:, ib] = Ys.real, -Ys.imag
-    x[:, bs.m + ia], x[:, bs.m + ib] = W.real, -W.imag
-    ok = np.zeros(Om.size, bool)
-    with np.errstate(all="ignore"):
-        for _ in range(40):
-            R, J, _ = jacobian(x, Om, sys, bs)
-            try:
-                dx = -np.linalg.solve(J, R[:, :, None])[:, :, 0]
-            except np.linalg.LinAlgError:
-                break
-            dx = np.where(np.isfinite(dx), dx, 0.0)
-            x = x + dx
-            step = np.max(np.abs(dx), axis=1) / np.maximum(np.max(np.abs(x), axis=1), 1e-300)
-            ok = step < 1e-12
-            if ok.all():
-                break
-        R = np.max(np.abs(jacobian(x, Om, sys, bs)[0]), axis=1)
-    ok = ok | (R < 1e-10)
+    the points, :func:`_balanced`); (values, converged)."""
+    x, bs, ok = _balanced(sys, Om, r, p, H)
     ys = bs.complex_coefficients(x, 0)[:, 0]
     w = bs.complex_coefficients(x, 1)[:, 0]
     return Om * Om * np.abs(ys - w), ok
