@@ -111,6 +111,15 @@ def positive_roots(Omega, p: Params, polish: int = 2) -> np.ndarray:
     if p.gamma == 0.0:
         out[:, 0] = -c[:, 3] / c[:, 2]
         return out
+    r = np.sort(cubic_positive_roots(c, polish), axis=1)
+    k = np.minimum(3, r.shape[1])
+    out[:, :k] = r[:, :k]
+    return out
+
+
+def cubic_positive_roots(c: np.ndarray, polish: int = 2) -> np.ndarray:
+    """The real positive roots of c[:, 0] r³ + c[:, 1] r² + c[:, 2] r + c[:, 3] (one cubic per
+    row, c[:, 0] ≠ 0): (N, 3), unsorted, NaN where a root is complex or not positive."""
     # the monic cubic x³ + a2 x² + a1 x + a0 in closed form (trigonometric / Cardano)
     a2, a1, a0 = (c[:, 1] / c[:, 0]), (c[:, 2] / c[:, 0]), (c[:, 3] / c[:, 0])
     r = real_cubic_roots(a2, a1, a0)
@@ -122,10 +131,7 @@ def positive_roots(Omega, p: Params, polish: int = 2) -> np.ndarray:
         step = np.where(np.abs(df) > 0, f / np.where(df == 0, 1, df), 0.0)
         # never let a polish step move a root further than a tenth of itself (near double roots)
         r = r - np.clip(step, -0.1 * np.abs(r), 0.1 * np.abs(r))
-    r = np.sort(r, axis=1)
-    k = np.minimum(3, r.shape[1])
-    out[:, :k] = r[:, :k]
-    return out
+    return r
 
 
 def complex_amplitudes(Omega, r, p: Params):

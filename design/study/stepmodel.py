@@ -56,8 +56,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from ..errors import InputError
-from ..numerics import real_cubic_roots
-from ..physics.hb import acceleration, cubic_coefficients
+from ..physics.hb import acceleration, cubic_coefficients, cubic_positive_roots
 from ..physics.isola import isola_band
 from ..physics.params import Params, rig_outputs
 from ..physics.response import InnerCurve, Jump, Scale, inner_curve
@@ -569,14 +568,8 @@ def roots_at(Om: np.ndarray, P: SimpleNamespace, polish: int = 2) -> np.ndarray:
     the parameters in ``P`` may be arrays (one value per point): the same closed form and
     Newton polish as :func:`design.physics.hb.positive_roots`."""
     c = cubic_coefficients(Om, P)
-    with np.errstate(all="ignore"):
-        r = real_cubic_roots(c[:, 1] / c[:, 0], c[:, 2] / c[:, 0], c[:, 3] / c[:, 0])
-        r = np.where(r > 0, r, np.nan)
-        for _ in range(polish):
-            f = ((c[:, 0:1] * r + c[:, 1:2]) * r + c[:, 2:3]) * r + c[:, 3:4]
-            df = (3 * c[:, 0:1] * r + 2 * c[:, 1:2]) * r + c[:, 2:3]
-            step = np.where(np.abs(df) > 0, f / np.where(df == 0, 1, df), 0.0)
-            r = r - np.clip(step, -0.1 * np.abs(r), 0.1 * np.abs(r))
+    with np.errstate(all="ignore"):  # γ = 0 points divide by c[:, 0] = 0: replaced below
+        r = cubic_positive_roots(c, polish)
     linear = np.asarray(P.gamma) * np.ones_like(Om) == 0
     if linear.any():
         r[linear] = np.nan
