@@ -68,27 +68,38 @@ def log_steps(cat: Catalogue, x: dict[str, np.ndarray]) -> dict[str, tuple[np.nd
         return {k: (np.log1p(v), np.log(np.maximum(1.0 - v, 1e-3))) for k, v in half.items()}
 
 
+# the inputs of each tolerance-box axis (a vertex's signs, in VERTICES' order)
+VERTEX_GROUPS = (("delta",), ("d_w", "E"), ("c1",), ("m",))
+
+
+def vertex_ends(sc: Screen, i: int, gam: float, elastic: dict, steps: dict, v: tuple,
+                shift: dict | None = None) -> list[float]:
+    """The screen's first-order margins of design ``i`` to the lower and the upper end of its
+    γ-interval at tolerance vertex ``v``: ``gam`` = ln γ, ``elastic[k]`` input k's five
+    log-elasticities (μ, Ω0, γ, ζ_s, ζ), ``steps[k]`` its (up, down) log steps; ``shift[k]``
+    a log change of input k at every vertex (a room's corner)."""
+    ends = []
+    for e, sign in (("lo", 1.0), ("hi", -1.0)):
+        val = sign * (gam - float((sc.ln_lo if e == "lo" else sc.ln_hi)[i]))
+        g = (sc.g_lo if e == "lo" else sc.g_hi)[i]
+        for grp, sv in zip(VERTEX_GROUPS, v):
+            for k in grp:
+                mu_, O_, ga_, zs_, z_ = elastic[k]
+                slope = sign * (ga_ - (g[0] * mu_ + g[1] * O_ + g[2] * zs_ + g[3] * z_))
+                val += slope * (steps[k][0] if sv > 0 else steps[k][1])
+                if shift is not None and k in shift and slope:
+                    val += slope * shift[k]
+        ends.append(val)
+    return ends
+
+
 def vertex_order(space: Space, cat: Catalogue, sc: Screen, i: int) -> list[tuple]:
     """The 16 vertices of the tolerance box, worst first by the screen's first-order model."""
     x = {k: np.asarray(v[i:i + 1]) for k, v in space.x.items() if v.dtype != object}
-    steps = log_steps(cat, x)
-    elastic = input_elasticities(space, cat)
+    steps = {k: (a[0], b[0]) for k, (a, b) in log_steps(cat, x).items()}
+    elastic = {k: e[i] for k, e in input_elasticities(space, cat).items()}
     gam = math.log(float(x["gamma"][0]))
-    groups = (("delta",), ("d_w", "E"), ("c1",), ("m",))
-    pred = []
-    for v in VERTICES:
-        ends = []
-        for e, sign in (("lo", 1.0), ("hi", -1.0)):
-            val = sign * (gam - float((sc.ln_lo if e == "lo" else sc.ln_hi)[i]))
-            g = (sc.g_lo if e == "lo" else sc.g_hi)[i]
-            for grp, sv in zip(groups, v):
-                for k in grp:
-                    mu_, O_, ga_, zs_, z_ = elastic[k][i]
-                    slope = sign * (ga_ - (g[0] * mu_ + g[1] * O_ + g[2] * zs_ + g[3] * z_))
-                    u = steps[k][0][0] if sv > 0 else steps[k][1][0]
-                    val += slope * u
-            ends.append(val)
-        pred.append(min(ends))
+    pred = [min(vertex_ends(sc, i, gam, elastic, steps, v)) for v in VERTICES]
     return [VERTICES[j] for j in np.argsort(pred, kind="stable")]
 
 

@@ -62,7 +62,8 @@ from ..physics.params import design_params
 from ..rig import Shaker
 from .catalogue import Catalogue
 from .environment import EnvironmentBox, EnvState, environment_corners, load_materials
-from .robust import (VERTICES, WorstCase, input_elasticities, log_steps, tolerance_steps)
+from .robust import (VERTICES, WorstCase, input_elasticities, log_steps, tolerance_steps,
+                     vertex_ends)
 
 WIRE_FACTOR = 2.0 + math.pi / 4.0  # l_w = (2 + π/4) D (paper, Section 4)
 _MAT_KEYS = ("a_c", "s_c", "a_t", "s_t", "a_l", "s_l", "e_T", "e_RH", "r")
@@ -230,23 +231,12 @@ def pair_order(space, cat: Catalogue, sc, room: Room, i: int) -> list[tuple[tupl
     steps = {k: (float(a[0]), float(b[0])) for k, (a, b) in log_steps(cat, sub.x).items()}
     shifts = _corner_shifts(sub, cat, _SubRoom(room, i))
     gam = math.log(sub.x["gamma"][0])
-    groups = (("delta",), ("d_w", "E"), ("c1",), ("m",))
     pred = []
     for ci, sh in enumerate(shifts):
         st = dict(steps, delta=(float(sh["delta_steps"][0][0]), float(sh["delta_steps"][1][0])))
+        shift = {k: float(sh[k][0]) for k in ("delta", "E")}
         for v in VERTICES:
-            ends = []
-            for e, sign in (("lo", 1.0), ("hi", -1.0)):
-                val = sign * (gam - float((sc.ln_lo if e == "lo" else sc.ln_hi)[i]))
-                g = (sc.g_lo if e == "lo" else sc.g_hi)[i]
-                for grp, sv in zip(groups, v):
-                    for k in grp:
-                        mu_, O_, ga_, zs_, z_ = elastic[k]
-                        slope = sign * (ga_ - (g[0] * mu_ + g[1] * O_ + g[2] * zs_ + g[3] * z_))
-                        val += slope * (st[k][0] if sv > 0 else st[k][1])
-                        if k in ("delta", "E") and slope:
-                            val += slope * float(sh[k][0])
-                ends.append(val)
+            ends = vertex_ends(sc, i, gam, elastic, st, v, shift)
             pred.append((min(ends) if all(math.isfinite(q) for q in ends) else -math.inf, v, ci))
     pred.sort(key=lambda t: t[0])
     return [(v, ci) for _, v, ci in pred]
