@@ -243,42 +243,28 @@ def run(args) -> int:
         "data", "jumps", "ringdown", "params", "box", "law", "labels", "harmonics", "loss", "seed",
         "reference_c", "jump_sd", "step", "mass_sd")}
     prov = provenance(inputs, args.seed)
-    fig = None
+    if args.plot:  # the figures' modules only when a figure is asked for
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from ..report import identify as plots
     if mode == "data":
         res, data = _run_sweeps(args, rig)
         out, fitted = res.to_json(), res.fitted
         what = f"Rig fitted to the stepped sines in {args.data} (isola-rig fit)."
         lines = _param_lines(res.params)
-        if args.plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            from ..report.identify import plot_sweep_fit
-
-            fig = plot_sweep_fit(res)
+        fig = plots.plot_sweep_fit(res) if args.plot else None
     elif mode == "jumps":
         res = _run_jumps(args, rig)
         out, fitted = res.to_json(), res.fitted
         what = f"Rig fitted to the jump frequencies in {args.jumps} (isola-rig fit --jumps)."
         lines = _param_lines(res.params)
-        if args.plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            from ..report.identify import plot_jump_fit
-
-            fig = plot_jump_fit(res)
+        fig = plots.plot_jump_fit(res) if args.plot else None
     else:
         res, rd, fitted, lines = _run_ringdown(args, rig)
         out = res.to_json() | {"fitted_rig": fitted.to_dict()}
         what = f"Rig with k1 (stretch) and c1 from the tap test in {args.ringdown} (isola-rig fit --ringdown)."
-        if args.plot:
-            import matplotlib
-
-            matplotlib.use("Agg")
-            from ..report.identify import plot_ringdown_fit
-
-            fig = plot_ringdown_fit(rd, res)
+        fig = plots.plot_ringdown_fit(rd, res) if args.plot else None
     if args.json:
         c.emit_json(args, out, inputs, args.seed)
         c.echo(f"JSON: {args.json}")
