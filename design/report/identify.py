@@ -25,6 +25,14 @@ def _frc_of(rig, f_lo: float, f_hi: float):
     return rp, rig_frc(rp, f_lo, f_hi, n=1500, floquet=True)
 
 
+def _top_labels(ax, marks, colour) -> None:
+    """Label frequencies (f_hz, text) on a top axis, clear of the legend and text boxes."""
+    if marks:
+        top = ax.secondary_xaxis("top")
+        top.set_xticks([f for f, _ in marks], labels=[t for _, t in marks])
+        top.tick_params(labelsize=6, colors=colour, rotation=90, length=3)
+
+
 def _sweep_marker(k: int) -> str:
     return SWEEP_MARKERS[k % len(SWEEP_MARKERS)]
 
@@ -77,10 +85,7 @@ def plot_comparison(cmp, title: str | None = None):
              for j in cmp.jumps_predicted if j.get("f_model_hz")]
     for f, _ in marks:
         ax.axvline(f, color="0.5", ls=":", lw=0.9, zorder=1)
-    if marks:
-        top = ax.secondary_xaxis("top")
-        top.set_xticks([f for f, _ in marks], labels=[t for _, t in marks])
-        top.tick_params(labelsize=6, colors="0.35", rotation=90, length=3)
+    _top_labels(ax, marks, "0.35")
     for j in cmp.jumps_measured:
         ax.annotate("", xy=(j["f_hz"], j["acc_after"]), xytext=(j["f_before_hz"], j["acc_before"]),
                     arrowprops={"arrowstyle": "->", "color": "k", "lw": 0.8}, zorder=7)
@@ -176,12 +181,13 @@ def plot_jump_fit(jf, title: str | None = None):
         ax.axvline(m["f_hz"], color="tab:red", lw=0.9)
         if j["f_model_hz"] is not None:
             ax.axvline(j["f_model_hz"], color="tab:green", ls="--", lw=0.9)
-            ax.text(j["f_model_hz"], 0.96 * ax.get_ylim()[1],
-                    f" {m['sweep']}: measured {m['f_hz']:g}, model {j['f_model_hz']:.2f} Hz",
-                    rotation=90, va="top", fontsize=6.5)
+    _top_labels(ax, [(j["f_model_hz"], f"{j['measured']['sweep']}: {j['measured']['f_hz']:g}"
+                      f" / {j['f_model_hz']:.2f}")
+                     for j in jf.jumps if j["f_model_hz"] is not None], "k")
     ax.set_xlim(lo, hi)
     txt = "\n".join(_value_text(n, p["value"], p["determined"]) for n, p in jf.params.items())
-    ax.text(0.99, 0.02, txt + "\nred: measured (±2 sd), green dashed: fitted model",
+    ax.text(0.99, 0.02, txt + "\nred: measured (±2 sd), green dashed: fitted model"
+            "\n(top: sweep: measured / model Hz)",
             transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
             bbox={"fc": "white", "ec": "0.7"})
     return fig
