@@ -384,8 +384,8 @@ def simulated_law(data: MeasuredData) -> str | None:
             except ValueError:
                 continue
             if isinstance(obj, dict):
-                found.append(obj.get("inputs", obj) if isinstance(obj.get("inputs", obj), dict)
-                             else obj)
+                inputs = obj.get("inputs")  # a provenance line; else the object itself
+                found.append(inputs if isinstance(inputs, dict) else obj)
     for d in found:
         model = d.get("model")
         if model == "lumped":
