@@ -108,22 +108,28 @@ class Lumped:
         J[..., 3, 3] = J[..., 2, 3] - self.c1 / self.m
         return J
 
-    def rhs_variational(self, t, x, V, omega, phase: float = 0.0):
-        """(ẋ, V̇) of the state and its variational matrix V = ∂x/∂x0 (..., 4, 4).
+    def rhs_variational(self, t, S, omega, phase: float = 0.0):
+        """Ṡ for S = [x | V] (..., 4, 5): the state x = S[..., 0] and its variational matrix
+        V = ∂x/∂x0 = S[..., 1:], stepped together so that the shooting's Jacobian is exact.
 
-        V̇ = (∂ẋ/∂x) V, row by row (the Jacobian of :meth:`jacobian` is sparse: two identity
-        rows and two rows of the accelerations), which is what the shooting integrates.
+        V̇ = (∂ẋ/∂x) V (:meth:`jacobian`): the velocities' rows are copied and the
+        accelerations' rows are linear in the columns, with the lines' force f_k(z) acting on
+        the state's column and its stiffness df_k/dz on the variations'. One array for both
+        halves, so each Runge–Kutta stage is a dozen array operations, not two dozen.
         """
-        kz = self.stiffness(np.asarray(x)[..., 1])[..., None]
-        dV = np.empty(np.shape(V))
-        dV[..., 0, :] = V[..., 2, :]
-        dV[..., 1, :] = V[..., 3, :]
-        ms, m = self.m_s, self.m
-        das = -(self.k_s * V[..., 0, :] + kz * V[..., 1, :] + self.c_s * V[..., 2, :]
-                + self.c1 * V[..., 3, :]) / ms
-        dV[..., 2, :] = das
-        dV[..., 3, :] = das - (kz * V[..., 1, :] + self.c1 * V[..., 3, :]) / m
-        return self.rhs(t, x, omega, phase), dV
+        z = S[..., 1, 0]
+        spring = self.stiffness(z)[..., None] * S[..., 1, :]
+        spring[..., 0] = self.restoring(z)
+        fa = self.c1 * S[..., 3, :] + spring
+        acc = self.k_s * S[..., 0, :] + self.c_s * S[..., 2, :] + fa
+        acc[..., 0] -= self.F * np.cos(omega * t + phase)
+        acc *= -1.0 / self.m_s
+        dS = np.empty(np.shape(S))
+        dS[..., 0, :] = S[..., 2, :]
+        dS[..., 1, :] = S[..., 3, :]
+        dS[..., 2, :] = acc
+        dS[..., 3, :] = acc - fa / self.m
+        return dS
 
 
 def physical_from_params(p: Params) -> Lumped:

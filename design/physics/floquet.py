@@ -37,18 +37,15 @@ def period_map(x0: np.ndarray, Om: np.ndarray, p: Params, steps: int = 128):
     eq = physical_from_params(p)
     B = x0.shape[0]
     h = 2 * np.pi / Om / steps
-    hx, hv = h[:, None], h[:, None, None]
-    V0 = np.broadcast_to(np.eye(4), (B, 4, 4)).copy()
-
-    def f(X, t):
-        return eq.rhs_variational(t, X[0], X[1], Om)
-
-    X = (np.array(x0, dtype=float), V0)
+    hS = h[:, None, None]
+    S = np.empty((B, 4, 5))
+    S[:, :, 0] = x0
+    S[:, :, 1:] = np.eye(4)
     t = np.zeros(B)
     for _ in range(steps):
-        X = rk4_step(f, X, (hx, hv), t, t + 0.5 * h, t + h)
+        S = rk4_step(lambda X, tt: eq.rhs_variational(tt, X, Om), S, hS, t, t + 0.5 * h, t + h)
         t = t + h
-    return X
+    return S[:, :, 0], S[:, :, 1:]
 
 
 def orbit_harmonics(x0: np.ndarray, Om: np.ndarray, p: Params, steps: int = 128):
