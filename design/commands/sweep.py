@@ -96,20 +96,10 @@ def _start_state(arg: str):
     return x, float(data.get("phase", 0.0))
 
 
-def run(args) -> int:
+def _check_flags(args, freqs) -> None:
+    """The flags that the rig file and the step list do not check (one line, exit 2)."""
     from ..errors import InputError
-    from ..io import check_writable, provenance, save_figure, write_json
-    from ..multibody.sweep import make_simulator, sweep_inputs, sweep_rig
-    from ..simulation.steady import SettleOptions
-    from ..simulation.stepped import default_checkpoint_path, inputs_key, step_frequencies
-    from ..physics.params import rig_params
-    from ..rig import load_rig
 
-    c.check_outputs(args, "json", "plot", "csv")
-    if args.checkpoint:
-        check_writable(args.checkpoint, "--checkpoint")
-    rig = load_rig(args.rig)
-    freqs = step_frequencies(args.f_from, args.f_to, args.step)
     if not (args.tol > 0 and args.tol < 0.1):
         raise InputError("--tol", args.tol, "must be between 0 and 0.1 (relative)")
     if args.max_periods < 8:
@@ -121,35 +111,12 @@ def run(args) -> int:
         if freqs.size < 2:
             raise InputError("--csv", args.csv, "a measured sweep needs at least two steps "
                              "(--from and --to one --step or more apart)")
-    start, phase = _start_state(args.start)
     if not 1 <= args.ramp_periods <= 100000:
         raise InputError("--ramp-periods", args.ramp_periods, "must be an integer from 1 to 100000")
-    sim = make_simulator(rig, args.model, gravity=not args.no_gravity, phase=phase)
-    if not isinstance(start, str) and start.size != sim.get_state().size:
-        raise InputError("--start", args.start,
-                         f"has a state of {start.size} values; the {args.model} model has "
-                         f"{sim.get_state().size}")
-    opts = SettleOptions(tol=args.tol, max_periods=args.max_periods)
-    key = inputs_key(sweep_inputs(rig, freqs, start, sim, opts, 1.5, args.ramp_periods))
-    ck_path = Path(args.checkpoint) if args.checkpoint else default_checkpoint_path(args.json, key)
-    rp = rig_params(rig)
-    direction = "up" if freqs[-1] >= freqs[0] else "down"
-    c.echo(f"rig {rig.name}: stepped sine {freqs[0]:g} -> {freqs[-1]:g} Hz in {args.step:g} Hz steps "
-           f"({freqs.size} steps, {direction}), start {args.start}"
-           + (f" ({args.ramp_periods} periods, {args.ramp_periods / freqs[0]:.2f} s)"
-              if args.start == "ramp" else "") + f", {args.model} model"
-           + ("" if args.model == "lumped" else f", gravity {'off' if args.no_gravity else 'on'}"))
-    c.echo(f"  checkpoint: {ck_path}")
-    progress = False if args.no_progress else None
-    try:
-        res = sweep_rig(rig, args.f_from, args.f_to, args.step, start=start, sim=sim, opts=opts,
-                        checkpoint=ck_path, progress=progress, phase=phase,
-                        ramp_periods=args.ramp_periods)
-    except KeyboardInterrupt:
-        kept = (f"; checkpoint kept in {ck_path}: the same command resumes from it"
-                if ck_path.exists() else "")
-        print(f"isola-rig sweep: interrupted{kept}", file=sys.stderr)
-        return 130
+
+
+def _echo_result(res, max_periods: int) -> None:
+    """What the sweep found, a line each: resumed steps, length, landing, jumps, stops, caps."""
     if res.resumed_steps:
         c.echo(f"  resumed {res.resumed_steps} steps from the checkpoint")
     c.echo(f"  {len(res.steps)} steps, {sum(s.periods for s in res.steps)} drive periods, "
@@ -165,23 +132,31 @@ def run(args) -> int:
     if res.stopped:
         c.echo(f"  stopped at {res.stopped['f_hz']:g} Hz: {res.stopped['reason']}")
     if res.capped:
-        c.echo(f"  cap of {args.max_periods} periods reached (not steady) at {len(res.capped)} steps: "
+        c.echo(f"  cap of {max_periods} periods reached (not steady) at {len(res.capped)} steps: "
                f"{', '.join(f'{f:g}' for f in res.capped[:12])}{' ...' if len(res.capped) > 12 else ''} Hz")
     if res.steps:  # (none when the first step could not be simulated)
         amax = max(res.steps, key=lambda s: s.acc)
         c.echo(f"  largest response {amax.acc:.4g} m/s² (W = {amax.W * 1e3:.4g} mm) at {amax.f_hz:g} Hz")
-    out = res.to_json()
-    out["rig"] = rig.name
-    out["f_s_hz"] = rp.f_s_hz
-    inputs = c.rig_inputs(args.rig, rig) | {"from_hz": args.f_from, "to_hz": args.f_to,
-                                             "step_hz": args.step, "start": args.start,
-                                             **({"ramp_periods": args.ramp_periods}
-                                                if args.start == "ramp" else {}),
-                                             "model": args.model, "tol": args.tol,
-                                             "max_periods": args.max_periods,
-                                             "gravity": not args.no_gravity}
-    prov = provenance(inputs)
+
+
+def _inputs(args, rig) -> dict:
+    """The run's inputs for the provenance: the rig file's and every flag that shapes the result."""
+    return c.rig_inputs(args.rig, rig) | {
+        "from_hz": args.f_from, "to_hz": args.f_to, "step_hz": args.step, "start": args.start,
+        **({"ramp_periods": args.ramp_periods} if args.start == "ramp" else {}),
+        "model": args.model, "tol": args.tol, "max_periods": args.max_periods,
+        "gravity": not args.no_gravity}
+
+
+def _write_outputs(args, rig, res, freqs, prov) -> None:
+    """--json, --csv and --plot, each written whole (atomically) with the run's provenance."""
+    from ..io import save_figure, write_json
+    from ..physics.params import rig_params
+
     if args.json:
+        out = res.to_json()
+        out["rig"] = rig.name
+        out["f_s_hz"] = rig_params(rig).f_s_hz
         write_json(args.json, out, prov)
         c.echo(f"JSON: {args.json}")
     if args.csv:
@@ -198,12 +173,55 @@ def run(args) -> int:
         matplotlib.use("Agg")
         from ..report.verification import plot_sweeps
 
-        marker = "s" if direction == "up" else "<"
+        marker = "s" if freqs[-1] >= freqs[0] else "<"
         ax = plot_sweeps(rig, [(f"{freqs[0]:g} -> {freqs[-1]:g} Hz", res, marker)],
                          title=f"{rig.name}: stepped sine on the Drake model" if args.model == "drake"
                          else f"{rig.name}: stepped sine on the lumped Eq. (1)")
         save_figure(ax.figure, args.plot, prov)
         c.echo(f"plot: {args.plot}")
+
+
+def run(args) -> int:
+    from ..errors import InputError
+    from ..io import check_writable, provenance
+    from ..multibody.sweep import make_simulator, sweep_inputs, sweep_rig
+    from ..simulation.steady import SettleOptions
+    from ..simulation.stepped import default_checkpoint_path, inputs_key, step_frequencies
+    from ..rig import load_rig
+
+    c.check_outputs(args, "json", "plot", "csv")
+    if args.checkpoint:
+        check_writable(args.checkpoint, "--checkpoint")
+    rig = load_rig(args.rig)
+    freqs = step_frequencies(args.f_from, args.f_to, args.step)
+    _check_flags(args, freqs)
+    start, phase = _start_state(args.start)
+    sim = make_simulator(rig, args.model, gravity=not args.no_gravity, phase=phase)
+    if not isinstance(start, str) and start.size != sim.get_state().size:
+        raise InputError("--start", args.start,
+                         f"has a state of {start.size} values; the {args.model} model has "
+                         f"{sim.get_state().size}")
+    opts = SettleOptions(tol=args.tol, max_periods=args.max_periods)
+    key = inputs_key(sweep_inputs(rig, freqs, start, sim, opts, 1.5, args.ramp_periods))
+    ck_path = Path(args.checkpoint) if args.checkpoint else default_checkpoint_path(args.json, key)
+    direction = "up" if freqs[-1] >= freqs[0] else "down"
+    c.echo(f"rig {rig.name}: stepped sine {freqs[0]:g} -> {freqs[-1]:g} Hz in {args.step:g} Hz steps "
+           f"({freqs.size} steps, {direction}), start {args.start}"
+           + (f" ({args.ramp_periods} periods, {args.ramp_periods / freqs[0]:.2f} s)"
+              if args.start == "ramp" else "") + f", {args.model} model"
+           + ("" if args.model == "lumped" else f", gravity {'off' if args.no_gravity else 'on'}"))
+    c.echo(f"  checkpoint: {ck_path}")
+    try:
+        res = sweep_rig(rig, args.f_from, args.f_to, args.step, start=start, sim=sim, opts=opts,
+                        checkpoint=ck_path, progress=False if args.no_progress else None,
+                        phase=phase, ramp_periods=args.ramp_periods)
+    except KeyboardInterrupt:
+        kept = (f"; checkpoint kept in {ck_path}: the same command resumes from it"
+                if ck_path.exists() else "")
+        print(f"isola-rig sweep: interrupted{kept}", file=sys.stderr)
+        return 130
+    _echo_result(res, args.max_periods)
+    _write_outputs(args, rig, res, freqs, provenance(_inputs(args, rig)))
     if ck_path.exists():  # the result is written: the checkpoint has done its job
         ck_path.unlink()
         c.echo(f"checkpoint {ck_path} removed (the sweep is complete)")
