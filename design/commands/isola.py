@@ -84,11 +84,6 @@ def _print_mhb(out) -> None:
 
 
 def run(args) -> int:
-    from ..physics import isola
-    from ..report.text import hz_interval, interval
-    from ..physics.params import CLI_FLAGS, Params, check_ranges, gamma_upper_eq2
-    from ..rig import load_rig
-
     c.check_outputs(args, "json")
     dims = [args.mu, args.Omega0, args.gamma, args.zeta_s, args.zeta]
     H, law = c.balance_options(args, args.rig is not None)
@@ -96,79 +91,105 @@ def run(args) -> int:
         if any(v is not None for v in dims):
             raise InputError("--mu/--Omega0/...", "given",
                              "give either a RIG file or dimensionless parameters, not both")
-        rig = load_rig(args.rig)
-        out = isola.rig_isola(rig) if H is None else _mhb_rig(rig, H, law, args.max_harmonics)
-        inputs = c.rig_inputs(args.rig, rig) | {"harmonics": args.harmonics, "law": args.law}
-        c.echo(f"rig {rig.name}: mu = {out['mu']:.6g}, Omega0 = {out['Omega0']:.6g}, "
-               f"gamma = {out['gamma']:.6g}, zeta_s = {out['zeta_s']:.4g}, zeta = {out['zeta']:.4g}")
-        _print_points(out["singular_points"], out["f_s_hz"])
-        _print_intervals(out)
-        if H is not None:
-            _print_mhb(out)
-        c.echo(f"Eq. (2), undamped upper limit: {out['gamma_upper_eq2']:.6g}")
-        if out["inside"] and out["isola_band_hz"] is not None:
-            lo, hi = out["isola_band_hz"]
-            c.echo(f"inside: yes, margin {out['margin']:+.4f} (ln); inner detached curve "
-                   f"{hz_interval(lo, hi)} Hz; amplitude gap {out['amplitude_gap']:.4g}")
-        else:
-            m = out["margin"]
-            c.echo("inside: no" + (f", margin {m:+.4f} (ln)" if math.isfinite(m)
-                                   else " (no inner interval at any gamma)"))
+        out, inputs = _rig_region(args, H, law)
     else:
-        c.require_dimensionless(args, ("mu", "Omega0", "zeta_s", "zeta"))
-        for flag, v in (("--mu", args.mu), ("--Omega0", args.Omega0), ("--zeta-s", args.zeta_s),
-                        ("--zeta", args.zeta)):
-            c.number(flag, v, positive=flag in ("--mu", "--Omega0"),
-                     nonnegative=flag not in ("--mu", "--Omega0"))
-        if not (args.zeta_s > 0 or args.zeta > 0):
-            raise InputError("--zeta-s/--zeta", (args.zeta_s, args.zeta),
-                             "at least one damping ratio must be positive")
-        g0 = c.number("--gamma", args.gamma, positive=True) if args.gamma is not None else 0.0
-        check_ranges(Params(args.mu, args.Omega0, g0, args.zeta_s, args.zeta), names=CLI_FLAGS)
-        if H is None:
-            iv = isola.gamma_intervals(args.mu, args.Omega0, args.zeta_s, args.zeta)
-        else:
-            from ..physics.mhb_singular import mhb_gamma_intervals
-
-            iv = mhb_gamma_intervals(args.mu, args.Omega0, args.zeta_s, args.zeta, H,
-                                     max_harmonics=args.max_harmonics)
-        out = iv.to_json()
-        inputs = {"mu": args.mu, "Omega0": args.Omega0, "zeta_s": args.zeta_s, "zeta": args.zeta,
-                  "gamma": args.gamma, "harmonics": args.harmonics, "law": args.law}
-        c.echo(f"mu = {args.mu:.6g}, Omega0 = {args.Omega0:.6g}, zeta_s = {args.zeta_s:.4g}, "
-               f"zeta = {args.zeta:.4g}")
-        _print_points(out["singular_points"], None)
-        _print_intervals(out)
-        if H is not None:
-            out["notes"] = list(iv.notes)
-            _print_mhb(out)
-        out["gamma_upper_eq2"] = gamma_upper_eq2(args.mu, args.Omega0)
-        c.echo(f"Eq. (2), undamped upper limit: {out['gamma_upper_eq2']:.6g}")
-        if args.gamma is not None:
-            g = c.number("--gamma", args.gamma, positive=True)
-            p = Params(args.mu, args.Omega0, g, args.zeta_s, args.zeta)
-            if H is None:
-                band = isola.isola_band(p)
-                gap = isola.amplitude_gap(p) if band else None
-                m = isola.margin(p)
-            else:
-                from ..physics.response import inner_curve, mhb_amplitude_gap
-
-                m = iv.margin(g)
-                ic = (inner_curve(p, method="mhb", harmonics=H, max_harmonics=args.max_harmonics)
-                      if m > 0 else None)
-                band = None if ic is None else ic.band
-                gap = None if ic is None else mhb_amplitude_gap(ic)
-            out |= {"gamma": g, "inside": any(lo <= g <= hi for lo, hi in iv.inner),
-                    "margin": m, "isola_band": None if band is None else list(band),
-                    "amplitude_gap": gap}
-            mtxt = (f"margin {out['margin']:+.4f} (ln)" if math.isfinite(out["margin"])
-                    else "no inner interval at any gamma")
-            c.echo(f"gamma = {g:.6g}: inside {'yes' if out['inside'] else 'no'}, {mtxt}" + (f", band Omega {interval(*band, '{:.5f}')}, "
-                                                   f"amplitude gap {out['amplitude_gap']:.4g}"
-                                                   if band else ""))
+        out, inputs = _dimensionless_region(args, H)
     c.emit_json(args, out, inputs)
     return 0
+
+
+def _rig_region(args, H, law) -> tuple[dict, dict]:
+    """The rig file's point, its γ-intervals and whether it is inside (printed, and as JSON)."""
+    from ..physics import isola
+    from ..report.text import hz_interval
+    from ..rig import load_rig
+
+    rig = load_rig(args.rig)
+    out = isola.rig_isola(rig) if H is None else _mhb_rig(rig, H, law, args.max_harmonics)
+    inputs = c.rig_inputs(args.rig, rig) | {"harmonics": args.harmonics, "law": args.law}
+    c.echo(f"rig {rig.name}: mu = {out['mu']:.6g}, Omega0 = {out['Omega0']:.6g}, "
+           f"gamma = {out['gamma']:.6g}, zeta_s = {out['zeta_s']:.4g}, zeta = {out['zeta']:.4g}")
+    _print_points(out["singular_points"], out["f_s_hz"])
+    _print_intervals(out)
+    if H is not None:
+        _print_mhb(out)
+    c.echo(f"Eq. (2), undamped upper limit: {out['gamma_upper_eq2']:.6g}")
+    if out["inside"] and out["isola_band_hz"] is not None:
+        lo, hi = out["isola_band_hz"]
+        c.echo(f"inside: yes, margin {out['margin']:+.4f} (ln); inner detached curve "
+               f"{hz_interval(lo, hi)} Hz; amplitude gap {out['amplitude_gap']:.4g}")
+    else:
+        m = out["margin"]
+        c.echo("inside: no" + (f", margin {m:+.4f} (ln)" if math.isfinite(m)
+                               else " (no inner interval at any gamma)"))
+    return out, inputs
+
+
+def _dimensionless_region(args, H) -> tuple[dict, dict]:
+    """The γ-intervals of (μ, Ω0, ζ_s, ζ) from the flags, and the point --gamma if given."""
+    from ..physics import isola
+    from ..physics.params import CLI_FLAGS, Params, check_ranges, gamma_upper_eq2
+
+    c.require_dimensionless(args, ("mu", "Omega0", "zeta_s", "zeta"))
+    for flag, v in (("--mu", args.mu), ("--Omega0", args.Omega0), ("--zeta-s", args.zeta_s),
+                    ("--zeta", args.zeta)):
+        c.number(flag, v, positive=flag in ("--mu", "--Omega0"),
+                 nonnegative=flag not in ("--mu", "--Omega0"))
+    if not (args.zeta_s > 0 or args.zeta > 0):
+        raise InputError("--zeta-s/--zeta", (args.zeta_s, args.zeta),
+                         "at least one damping ratio must be positive")
+    g0 = c.number("--gamma", args.gamma, positive=True) if args.gamma is not None else 0.0
+    check_ranges(Params(args.mu, args.Omega0, g0, args.zeta_s, args.zeta), names=CLI_FLAGS)
+    if H is None:
+        iv = isola.gamma_intervals(args.mu, args.Omega0, args.zeta_s, args.zeta)
+    else:
+        from ..physics.mhb_singular import mhb_gamma_intervals
+
+        iv = mhb_gamma_intervals(args.mu, args.Omega0, args.zeta_s, args.zeta, H,
+                                 max_harmonics=args.max_harmonics)
+    out = iv.to_json()
+    inputs = {"mu": args.mu, "Omega0": args.Omega0, "zeta_s": args.zeta_s, "zeta": args.zeta,
+              "gamma": args.gamma, "harmonics": args.harmonics, "law": args.law}
+    c.echo(f"mu = {args.mu:.6g}, Omega0 = {args.Omega0:.6g}, zeta_s = {args.zeta_s:.4g}, "
+           f"zeta = {args.zeta:.4g}")
+    _print_points(out["singular_points"], None)
+    _print_intervals(out)
+    if H is not None:
+        out["notes"] = list(iv.notes)
+        _print_mhb(out)
+    out["gamma_upper_eq2"] = gamma_upper_eq2(args.mu, args.Omega0)
+    c.echo(f"Eq. (2), undamped upper limit: {out['gamma_upper_eq2']:.6g}")
+    if args.gamma is not None:
+        out |= _at_gamma(args, iv, H)
+    return out, inputs
+
+
+def _at_gamma(args, iv, H) -> dict:
+    """Whether the point --gamma is inside, its margin, the band and gap of its inner curve."""
+    from ..physics import isola
+    from ..physics.params import Params
+    from ..report.text import interval
+
+    g = c.number("--gamma", args.gamma, positive=True)
+    p = Params(args.mu, args.Omega0, g, args.zeta_s, args.zeta)
+    if H is None:
+        band = isola.isola_band(p)
+        gap = isola.amplitude_gap(p) if band else None
+        m = isola.margin(p)
+    else:
+        from ..physics.response import inner_curve, mhb_amplitude_gap
+
+        m = iv.margin(g)
+        ic = (inner_curve(p, method="mhb", harmonics=H, max_harmonics=args.max_harmonics)
+              if m > 0 else None)
+        band = None if ic is None else ic.band
+        gap = None if ic is None else mhb_amplitude_gap(ic)
+    out = {"gamma": g, "inside": any(lo <= g <= hi for lo, hi in iv.inner),
+           "margin": m, "isola_band": None if band is None else list(band), "amplitude_gap": gap}
+    mtxt = (f"margin {m:+.4f} (ln)" if math.isfinite(m) else "no inner interval at any gamma")
+    c.echo(f"gamma = {g:.6g}: inside {'yes' if out['inside'] else 'no'}, {mtxt}"
+           + (f", band Omega {interval(*band, '{:.5f}')}, amplitude gap {gap:.4g}" if band else ""))
+    return out
 
 
 def _print_points(points, f_s_hz) -> None:
