@@ -61,14 +61,8 @@ def add_arguments(p):
     c.add_outputs(p)
 
 
-def run(args) -> int:
-    import numpy as np
-
-    from ..physics.isola import gamma_intervals, region_map
-    from ..physics.params import rig_params
-    from ..rig import load_rig
-
-    c.check_outputs(args, "json", "plot")
+def _check_flags(args):
+    """(ζ_s, ζ, Ω0 max, μ max, workers, H) from the flags, each checked (one line, exit 2)."""
     zs = c.number("--zeta-s", args.zeta_s, nonnegative=True)
     z = c.number("--zeta", args.zeta, nonnegative=True)
     if not (zs > 0 or z > 0):
@@ -83,32 +77,56 @@ def run(args) -> int:
     H, _ = c.balance_options(args, rig=False)
     if H is not None and not 2 <= args.lines <= 200:
         raise InputError("--lines", args.lines, "must be between 2 and 200")
-    rigs = []
-    rig_inputs = []
-    for path in args.rig:
+    return zs, z, omax, mmax, workers, H
+
+
+def _rigs(paths, zs, z) -> tuple[list, list]:
+    """Each rig file's point (Ω0, μ) on the map and whether some γ gives it an inner curve at
+    the map's damping; and the files' provenance."""
+    from ..physics.isola import gamma_intervals
+    from ..physics.params import rig_params
+    from ..rig import load_rig
+
+    rigs, inputs = [], []
+    for path in paths:
         rig = load_rig(path)
         rp = rig_params(rig)
         iv = gamma_intervals(rp.mu, rp.Omega0, zs, z)
         rigs.append({"name": rig.name, "Omega0": rp.Omega0, "mu": rp.mu,
                      "inner_gamma_intervals": [list(x) for x in iv.inner],
                      "exists": bool(iv.inner)})
-        rig_inputs.append(c.rig_inputs(path, rig))
+        inputs.append(c.rig_inputs(path, rig))
+    return rigs, inputs
+
+
+def _maps(O, M, zs, z, H, lines: int, workers: int):
+    """The region map on the grid and, with --harmonics, its converged boundary (on a process
+    pool when ``workers`` > 1)."""
+    from ..physics.isola import region_map
+
+    if workers == 1:
+        rm = region_map(O, M, zs, z)
+        return rm, None if H is None else _converged(rm, H, lines, None)
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=workers) as ex:
+        rm = region_map(O, M, zs, z, executor=ex)
+        return rm, None if H is None else _converged(rm, H, lines, ex)
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from ..physics.isola import gamma_intervals
+
+    c.check_outputs(args, "json", "plot")
+    zs, z, omax, mmax, workers, H = _check_flags(args)
+    rigs, rig_inputs = _rigs(args.rig, zs, z)
     n = args.resolution
     # cell centres: μ and Ω0 must be positive, the axes start at 0 as in Fig. 2
     O = (np.arange(n) + 0.5) * omax / n
     M = (np.arange(n) + 0.5) * mmax / n
-    boundary = None
-    if workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=workers) as ex:
-            rm = region_map(O, M, zs, z, executor=ex)
-            if H is not None:
-                boundary = _converged(rm, H, args.lines, ex)
-    else:
-        rm = region_map(O, M, zs, z)
-        if H is not None:
-            boundary = _converged(rm, H, args.lines, None)
+    rm, boundary = _maps(O, M, zs, z, H, args.lines, workers)
     frac = float(rm.exists.mean())
     c.echo(f"zeta_s = {zs:.4g}, zeta = {z:.4g}: an inner detached curve exists for some gamma on "
            f"{frac * 100:.1f} % of the {n} x {n} grid (Omega0 up to {omax:g}, mu up to {mmax:g})")
@@ -129,12 +147,10 @@ def run(args) -> int:
         import matplotlib
 
         matplotlib.use("Agg")
-        from ..report.region import region_figure
+        from ..report.region import plot_converged_boundary, region_figure
 
         fig = region_figure(rm, rigs=[(r["name"], r["Omega0"], r["mu"]) for r in rigs])
         if boundary is not None:
-            from ..report.region import plot_converged_boundary
-
             plot_converged_boundary(fig.axes[0], boundary, args.harmonics, args.lines)
     c.emit_json(args, result, inputs)
     if fig is not None:
