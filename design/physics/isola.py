@@ -507,10 +507,25 @@ def _folds_jobs(jobs) -> list[list[list[tuple[float, int]]]]:
     took 1.2x as long on a region-map row and 2.6x on one γ-interval, measured: the
     complex-step derivative makes Newton converge in a few steps.)
     """
+    out = [[[] for _ in betas] for _, _, betas in jobs]
+    K, cols = _fold_brackets(jobs)
+    if not K:
+        return out
+    s = _solve_folds(*cols)
+    for (ji, k), si, gi in zip(K, s.tolist(), cols[1].tolist()):
+        out[ji][k].append((si, int(gi)))
+    for job in out:
+        for lst in job:
+            lst.sort()
+    return out
+
+
+def _fold_brackets(jobs):
+    """One bracket per (job, β, monotone piece whose β-range holds β): the (job, β) indices
+    and the columns (c, sign, s_lo, s_hi, residual sign at s_lo, cusp at s_lo, cusp at
+    s_hi, β(s_lo), ln β) as arrays, c as a tuple of per-bracket parameter arrays."""
     K, SG, A, B, SA, CL, CH, VA, LB, CC = [], [], [], [], [], [], [], [], [], []
-    out = []
     for ji, (pieces, c, betas) in enumerate(jobs):
-        out.append([[] for _ in betas])
         for k, beta in enumerate(betas):
             for sign, a, b, va, vb, cl, ch in pieces:
                 if min(va, vb) < beta < max(va, vb):
@@ -525,25 +540,27 @@ def _folds_jobs(jobs) -> list[list[list[tuple[float, int]]]]:
                     LB.append(math.log(beta))
                     CC.append(c)
     if not K:
-        return out
-    c = tuple(np.array(x) for x in zip(*CC))  # per-bracket parameters
-    sg = np.array(SG)
-    lb = np.array(LB)
-    a = np.array(A)
-    b = np.array(B)
+        return K, ()
+    c = tuple(np.array(x) for x in zip(*CC))
+    return K, (c, np.array(SG), np.array(A), np.array(B), np.array(SA), np.array(CL),
+               np.array(CH), np.array(VA), np.array(LB))
+
+
+def _solve_folds(c, sg, a, b, sa, cl, ch, va, lb) -> np.ndarray:
+    """The fold s of every bracket (see :func:`_folds_jobs`), all at once."""
     inf = ~np.isfinite(b)
     if inf.any():  # last piece: β -> ∞ as s -> ∞ (at least as s²); expand until β(b) > β
         ci = tuple(x[inf] for x in c)
-        va = np.array(VA)[inf]
-        ratio = np.exp(lb[inf]) / np.where(va > 0, va, np.inf)  # va <= 0 (rounding): start at 2a
+        vi = va[inf]
+        ratio = np.exp(lb[inf]) / np.where(vi > 0, vi, np.inf)  # va <= 0 (rounding): start at 2a
         bi = a[inf] * np.maximum(2.0, 1.5 * np.sqrt(ratio))
         for _ in range(200):
             low = _beta_c(bi + 0j, sg[inf], ci)[0].real < np.exp(lb[inf])
             if not low.any():
                 break
             bi = np.where(low, 2 * bi, bi)
+        b = b.copy()
         b[inf] = bi
-    cl, ch = np.array(CL), np.array(CH)
     both, lo_only, hi_only = cl & ch, cl & ~ch, ch & ~cl
     # φ(v) = v + q v(1 - v): q = -1 quadratic at a cusp at s_lo (v²), q = +1 at s_hi
     # (1 - (1 - v)²), q = 0 linear; a cusp at both ends takes φ = (1 - cos πv)/2
@@ -559,14 +576,14 @@ def _folds_jobs(jobs) -> list[list[list[tuple[float, int]]]]:
             dphi = np.where(both, 0.5 * np.pi * np.sin(np.pi * v), dphi)
         return a + span * phi, span * dphi
 
-    sa = np.array(SA)  # sign of the residual at v = 0
-    va_, vb_ = np.zeros(len(K)), np.ones(len(K))
-    v = np.full(len(K), 0.5)
+    n = a.size
+    va_, vb_ = np.zeros(n), np.ones(n)
+    v = np.full(n, 0.5)
     for _ in range(80):
         s, ds = s_of(v)
         val, d = _beta_d(s, sg, c)
         g = np.log(np.maximum(val, 1e-300)) - lb
-        same = np.sign(g) == sa
+        same = np.sign(g) == sa  # sa: the sign of the residual at v = 0
         va_ = np.where(same, v, va_)
         vb_ = np.where(same, vb_, v)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -580,13 +597,7 @@ def _folds_jobs(jobs) -> list[list[list[tuple[float, int]]]]:
         v = np.where(g == 0, v, vn)
         if done.all():
             break
-    s = s_of(v)[0]
-    for (ji, k), si, gi in zip(K, s.tolist(), sg.tolist()):
-        out[ji][k].append((si, int(gi)))
-    for job in out:
-        for lst in job:
-            lst.sort()
-    return out
+    return s_of(v)[0]
 
 
 def _folds_at(pieces, c, beta):
