@@ -222,82 +222,103 @@ def _check(args) -> None:
         raise InputError("--monte-carlo", args.monte_carlo, "must be a positive integer")
 
 
-def run(args) -> int:
-    from ..rig import load_rig
-    from ..study.executors import DRAKE_PRELOAD, STUDY_PRELOAD, open_executor
+def _scan(args, rig, ex, model, room, tols, root, line) -> tuple:
+    """The interval along --param (the rig's input or the room's), then --sensitivity and
+    --monte-carlo on the same executor: (interval result, JSON, Monte Carlo result or None)."""
     from ..study.environment import ENV_PARAMS, environment_interval
     from ..study.sensitivity import sensitivities
-    from ..study.tolerance import MarginModel, tolerance_interval
+    from ..study.tolerance import tolerance_interval
+
+    bounds = tuple(args.range) if args.range else None
+    room_param = (args.param or "").removeprefix("environment.")
+    if room_param in ENV_PARAMS:
+        res = environment_interval(rig, room_param, room[0], room[1], bounds=bounds,
+                                   points=args.points, executor=ex, chunk_size=args.chunk_size or 8)
+    else:
+        res = tolerance_interval(rig, args.param, span=args.span, bounds=bounds, points=args.points,
+                                 patch=args.patch * 1e-3, executor=ex,
+                                 chunk_size=args.chunk_size or 8, model=model)
+    if model is not None:
+        c.echo(f"margin model: {model.describe()} (band along the scan: single-harmonic)")
+        if args.sensitivity or tols is not None:
+            c.echo("  note: --sensitivity and --monte-carlo use the single-harmonic model")
+    _print_interval(res, rig)
+    out = dict(res.to_json())
+    if args.sensitivity:
+        sens = sensitivities(rig, environment=room[:2])
+        _print_sensitivity(sens, rig)
+        out["sensitivity"] = sens.to_json()
+    mc = None
+    if tols is not None:
+        mc = _monte_carlo(args, rig, tols, ex, root, line)
+        out["monte_carlo"] = mc.to_json(rig)
+    return res, out, mc
+
+
+def _inputs(args, rig, res, tols, room) -> dict:
+    """The provenance's inputs: the rig file's and every flag that shapes the result."""
+    inputs = c.rig_inputs(args.rig, rig) | {
+        "param": res.param, "span": args.span, "range": tuple(args.range) if args.range else None,
+        "points": args.points, "patch": args.patch * 1e-3,
+        "tolerances": None if tols is None else [t.__dict__ for t in tols],
+        "monte_carlo": args.monte_carlo, "ci": args.ci, "confidence": args.confidence,
+        "harmonics": args.harmonics, "law": args.law, "verify": args.verify}
+    if room is not None:
+        inputs["room"] = room[2]
+    return inputs
+
+
+def _plot(path, res, rig, model, prov) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from ..io import save_figure
+    from ..report.tolerance_plot import plot_tolerance
+
+    title = f"rig {rig.name}" + ("" if model is None else
+                                 f"; margin: {model.describe()}, band: single-harmonic")
+    save_figure(plot_tolerance(res, title=title), path, prov)
+    c.echo(f"  plot: {path}")
+
+
+def run(args) -> int:
+    from ..io import provenance
+    from ..rig import load_rig
+    from ..study.environment import ENV_PARAMS
+    from ..study.executors import DRAKE_PRELOAD, STUDY_PRELOAD, open_executor
+    from ..study.tolerance import MarginModel
 
     c.check_outputs(args, "json", "plot")
     H, law = c.balance_options(args, rig=True)
     model = None if H is None else MarginModel(H, law, args.max_harmonics)
-    patch = c.number("--patch", args.patch, positive=True) * 1e-3
+    c.number("--patch", args.patch, positive=True)
     _check(args)
     rig = load_rig(args.rig)
-    tols = mc = root = None
+    tols = root = None
     owned = False
     if args.monte_carlo is not None:
         tols = _tolerances(args, rig)  # validate before any work
         root, owned = c.study_checkpoint_root(args, args.json)
     line = c.progress_line(args, "Monte Carlo", "samples")
-    bounds = tuple(args.range) if args.range else None
     room_param = (args.param or "").removeprefix("environment.")
     if room_param in ENV_PARAMS and model is not None:
         raise InputError("--harmonics", args.harmonics, f"applies to the rig's inputs; the room's "
                          f"{room_param} is scanned with the single-harmonic model")
     room = room_from_args(args) if (room_param in ENV_PARAMS or args.sensitivity) else None
-    out: dict = {}
     try:
         with c.terminate_as_interrupt(), open_executor(
                 workers=args.workers, dask=args.dask,
                 preload=STUDY_PRELOAD + (DRAKE_PRELOAD if args.verify else ())) as ex:
-            if room_param in ENV_PARAMS:
-                res = environment_interval(rig, room_param, room[0], room[1], bounds=bounds,
-                                           points=args.points, executor=ex,
-                                           chunk_size=args.chunk_size or 8)
-            else:
-                res = tolerance_interval(rig, args.param, span=args.span, bounds=bounds,
-                                         points=args.points, patch=patch, executor=ex,
-                                         chunk_size=args.chunk_size or 8, model=model)
-            if model is not None:
-                c.echo(f"margin model: {model.describe()} (band along the scan: single-harmonic)")
-                if args.sensitivity or tols is not None:
-                    c.echo("  note: --sensitivity and --monte-carlo use the single-harmonic model")
-            _print_interval(res, rig)
-            out.update(res.to_json())
-            if args.sensitivity:
-                sens = sensitivities(rig, environment=room[:2])
-                _print_sensitivity(sens, rig)
-                out["sensitivity"] = sens.to_json()
-            if tols is not None:
-                mc = _monte_carlo(args, rig, tols, ex, root, line)
-                out["monte_carlo"] = mc.to_json(rig)
+            res, out, mc = _scan(args, rig, ex, model, room, tols, root, line)
     except KeyboardInterrupt as exc:
         if root is None:
             raise
         return c.interrupted("tolerance", exc, root)
-    inputs = c.rig_inputs(args.rig, rig) | {
-        "param": res.param, "span": args.span, "range": bounds, "points": args.points,
-        "patch": patch, "tolerances": None if tols is None else [t.__dict__ for t in tols],
-        "monte_carlo": args.monte_carlo, "ci": args.ci, "confidence": args.confidence,
-        "harmonics": args.harmonics, "law": args.law, "verify": args.verify}
-    if room is not None:
-        inputs["room"] = room[2]
+    inputs = _inputs(args, rig, res, tols, room)
     seed = args.seed if args.monte_carlo is not None else None
     c.emit_json(args, out, inputs, seed)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from ..io import provenance, save_figure
-        from ..report.tolerance_plot import plot_tolerance
-
-        title = f"rig {rig.name}" + ("" if model is None else
-                                     f"; margin: {model.describe()}, band: single-harmonic")
-        fig = plot_tolerance(res, title=title)
-        save_figure(fig, args.plot, provenance(inputs, seed))
-        c.echo(f"  plot: {args.plot}")
+        _plot(args.plot, res, rig, model, provenance(inputs, seed))
     if mc is not None:
         c.finish_checkpoint(mc.checkpoint, owned)
     return 0
