@@ -11,7 +11,7 @@ Figures:
 * ``compare`` of 300 of the points (every second step of test a, all of b, two of every
   three of c), target 2 s;
 * ``fit`` of the same 300 points, two parameters, target 10 s; its same-run baseline is a fit
-  that re-simulates every sweep with the lumped Eq. (1) (scipy DOP853, the stepped-sine
+  that re-simulates every sweep with the lumped Eq. (1) (LSODA, the stepped-sine
   engine) at every model evaluation: the time of one such step measured here (on a few
   steps of each sweep), times the 300 steps, times the evaluations the fit made.
 

@@ -122,9 +122,9 @@ def run(quick: bool) -> list[Figure]:
 
     # -- baseline: the same sweep of the lumped Eq. (1) with scipy
     t0 = time.perf_counter()
-    lump = sweep_rig(rig, 15.0, f_to, 0.1, sim=LumpedSimulator(rig, rtol=1e-8), progress=False)
+    lump = sweep_rig(rig, 15.0, f_to, 0.1, sim=LumpedSimulator(rig, rtol=1e-8, method="DOP853"), progress=False)
     t_lump = time.perf_counter() - t0
-    lump_ref = sweep_rig(rig, 15.0, min(f_to, 17.0), 0.1, sim=LumpedSimulator(rig, rtol=1e-11),
+    lump_ref = sweep_rig(rig, 15.0, min(f_to, 17.0), 0.1, sim=LumpedSimulator(rig, rtol=1e-11, method="DOP853"),
                          opts=SettleOptions(tol=2e-5), progress=False)
     dl, _ = _settled_rel_diff(lump, lump_ref)
     jumps = ", ".join(f"{j.direction} at {j.f_hz:g} Hz ({j.from_acc:.0f} -> {j.to_acc:.0f} m/s²)"

@@ -1,7 +1,7 @@
 """Time integration of the lumped 2-DOF model, Eq. (1): the independent check of harmonic balance.
 
-Two integrators of the one right-hand side :meth:`design.physics.eq1.Lumped.rhs` (scipy's
-DOP853, tight tolerances):
+Two integrators of the one right-hand side :meth:`design.physics.eq1.Lumped.rhs`, both by
+:func:`integrate` (scipy's LSODA, tight tolerances; DOP853 on request):
 
 * :func:`steady_state`: integrate blocks of periods from an initial state until the first
   harmonic settles; the dimensionless system (A.1, A.2) is Eq. (1) with m_s = k_s = F = 1
@@ -17,12 +17,45 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import solve_ivp
+from scipy.integrate import odeint, solve_ivp
 
 from ..errors import InputError
 from ..physics.eq1 import LAWS, Lumped, physical_from_rig
 from ..physics.params import rig_params
-from .steady import PeriodRecord
+from .steady import PeriodRecord, SimulationDiverged
+
+METHODS = ("LSODA", "DOP853")
+# LumpedSimulator's default tolerances. LSODA's error is not the same from one period to the
+# next (its steps and orders do not repeat with the drive), and the settling test's
+# extrapolation of period-to-period changes sees that as noise: at 1e-11 a Table 3 sweep
+# (24 -> 32 Hz, ramped start) takes as many periods as DOP853 at 1e-10 (1515 vs 1625) and
+# agrees with it to 6e-11; at 1e-10 it took 2300.
+RTOL = {"LSODA": 1e-11, "DOP853": 1e-10}
+
+
+def integrate(f, x0, t_eval, *, rtol: float, atol, method: str = "LSODA", args=()):
+    """States (len(t_eval), 4) of x' = f(t, x, *args) from x0 at t_eval[0] (= 0), and the
+    number of right-hand-side evaluations.
+
+    LSODA (ODEPACK through :func:`scipy.integrate.odeint`: Adams or BDF with interpolated
+    output) by default: on Eq. (1) at 1e-10 it is as accurate as DOP853 at 1e-10 with 60 %
+    of its evaluations and a third of its time (scipy's DOP853 steps in Python). DOP853 is
+    kept as the method the benchmark's baselines name. A failed integration (too much work,
+    a state that is not finite) raises :class:`SimulationDiverged`.
+    """
+    if method == "LSODA":
+        y, info = odeint(f, x0, t_eval, args=args, rtol=rtol, atol=atol, tfirst=True,
+                         mxstep=200000, full_output=True)
+        if info["message"] != "Integration successful." or not np.all(np.isfinite(y)):
+            raise SimulationDiverged(f"LSODA: {info['message']}")
+        return y, int(info["nfe"][-1])
+    if method != "DOP853":
+        raise InputError("method", method, f"must be one of {', '.join(METHODS)}")
+    sol = solve_ivp(f, (t_eval[0], t_eval[-1]), x0, method="DOP853", t_eval=t_eval, rtol=rtol,
+                    atol=atol, args=args or None)
+    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
+        raise SimulationDiverged(f"DOP853: {sol.message}")
+    return sol.y.T, int(sol.nfev)
 
 
 @dataclass
@@ -39,11 +72,12 @@ class SteadyState:
 
 
 def steady_state(L: Lumped, omega: float, x0, *, rtol: float = 1e-9, tol: float = 1e-7,
-                 block: int = 20, max_periods: int = 4000, n_per_period: int = 64) -> SteadyState:
+                 block: int = 20, max_periods: int = 4000, n_per_period: int = 64,
+                 method: str = "LSODA") -> SteadyState:
     """Integrate Eq. (1) until the first harmonic settles; report its amplitudes.
 
     Settled means the first-harmonic amplitude of z over one block of ``block`` periods
-    changes by less than ``tol`` (relative) from the previous block. DOP853 with
+    changes by less than ``tol`` (relative) from the previous block. :func:`integrate` with
     ``rtol`` (absolute tolerance scaled to the state).
     """
     T = 2 * np.pi / omega
@@ -55,10 +89,10 @@ def steady_state(L: Lumped, omega: float, x0, *, rtol: float = 1e-9, tol: float 
     change = np.inf
     while True:
         t_eval = np.arange(block * n_per_period) * (T / n_per_period)
-        sol = solve_ivp(L.rhs, (0.0, block * T), x, method="DOP853",
-                        t_eval=np.append(t_eval, block * T), rtol=rtol, atol=atol, args=(omega,))
-        y = sol.y[:, :-1].T  # the drive restarts at phase 0 each block: t resets, phase continuous
-        x = sol.y[:, -1]
+        Y, _ = integrate(L.rhs, x, np.append(t_eval, block * T), rtol=rtol, atol=atol,
+                         method=method, args=(omega,))
+        y = Y[:-1]  # the drive restarts at phase 0 each block: t resets, phase continuous
+        x = Y[-1]
         periods += block
         n = y.shape[0]
         e = np.exp(-2j * np.pi * np.arange(n) * block / n)
@@ -80,7 +114,8 @@ def steady_state(L: Lumped, omega: float, x0, *, rtol: float = 1e-9, tol: float 
 
 
 class LumpedSimulator:
-    """Eq. (1) of a rig integrated by scipy's DOP853, behind the period-simulator protocol.
+    """Eq. (1) of a rig integrated by :func:`integrate` (LSODA; ``method="DOP853"`` for
+    scipy's DOP853), behind the period-simulator protocol.
 
     State (x_s, z, ẋ_s, ż) in m and m/s. ``force="cubic"`` is Eq. (1)'s k1 z + k3 z³;
     ``force="exact"`` is the lines' law of Eq. (3) with 2n springs, 2nkz(1 - l0/√(z²+l²)),
@@ -88,15 +123,18 @@ class LumpedSimulator:
     expansion, Eq. 4).
     """
 
-    def __init__(self, rig, *, samples_per_period: int = 64, rtol: float = 1e-10,
-                 force: str = "cubic", phase: float = 0.0):
+    def __init__(self, rig, *, samples_per_period: int = 64, rtol: float | None = None,
+                 force: str = "cubic", phase: float = 0.0, method: str = "LSODA"):
         if force not in LAWS:
             raise InputError("force", force, 'must be "cubic" or "exact"')
+        if method not in METHODS:
+            raise InputError("method", method, f"must be one of {', '.join(METHODS)}")
+        self.method = method
         rp = rig_params(rig)
         self.eq = physical_from_rig(rig, rp, law=force)
         self.force = force
         self.samples_per_period = int(samples_per_period)
-        self.rtol = float(rtol)
+        self.rtol = float(RTOL[method] if rtol is None else rtol)
         self._phase = float(phase)
         self._omega = 2 * math.pi * rp.f_s_hz
         self._x = np.zeros(4)
@@ -150,10 +188,10 @@ class LumpedSimulator:
         t_eval[-1] = periods * T
         xs = self.x_scale
         atol = self.rtol * np.array([xs, xs, xs * self._omega, xs * self._omega])
-        sol = solve_ivp(self._rhs, (0.0, periods * T), self._x, method="DOP853", t_eval=t_eval,
-                        rtol=self.rtol, atol=atol)
-        self.nfev += sol.nfev
-        y = sol.y
+        Y, nfev = integrate(self._rhs, self._x, t_eval, rtol=self.rtol, atol=atol,
+                            method=self.method)
+        self.nfev += nfev
+        y = Y.T
         v = (y[2, :-1] - y[3, :-1]).reshape(periods, N)  # ẋ = ẋ_s - ż
         z = y[1, :-1].reshape(periods, N)
         states = y[:, ::N].T.copy()
