@@ -41,7 +41,9 @@ def integrate(f, x0, t_eval, *, rtol: float, atol, method: str = "LSODA", args=(
     output) by default: on Eq. (1) at 1e-10 it is as accurate as DOP853 at 1e-10 with 60 %
     of its evaluations and a third of its time (scipy's DOP853 steps in Python). DOP853 is
     kept as the method the benchmark's baselines name. A failed integration (too much work,
-    a state that is not finite) raises :class:`SimulationDiverged`.
+    a state that is not finite) raises :class:`SimulationDiverged`. (The package's parallel
+    studies run in processes; with scipy 1.17, odeint on 8 threads at once gave results
+    identical to serial runs.)
     """
     if method == "LSODA":
         y, info = odeint(f, x0, t_eval, args=args, rtol=rtol, atol=atol, tfirst=True,
