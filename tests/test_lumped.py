@@ -157,3 +157,36 @@ def test_time_integration_linear_closed_form():
         ss = steady_state(L, Om, np.zeros(4), tol=1e-10, max_periods=20000, block=40)
         # from rest, the transient decays as exp(-ζΩτ); the block criterion stops at 1e-10
         assert abs(ss.Z - W) < 1e-6 * abs(W) and abs(ss.X_s - Ys) < 1e-6 * abs(Ys)
+
+
+@pytest.mark.parametrize("method", ["LSODA", "DOP853"])
+def test_both_integrators_give_the_damped_oscillator_closed_form(method):
+    """x'' + 2ζω x' + ω² x = 0 from (1, 0): x(t) = e^{-ζωt}(cos ω_d t + ζω/ω_d sin ω_d t)."""
+    from design.simulation.lumped import integrate
+
+    w, z = 2 * np.pi * 25.0, 0.01
+    wd = w * np.sqrt(1 - z * z)
+    t = np.linspace(0.0, 0.4, 401)  # 10 periods
+
+    def f(_t, y):
+        return np.array([y[1], -2 * z * w * y[1] - w * w * y[0]])
+
+    y, nfev = integrate(f, np.array([1.0, 0.0]), t, rtol=1e-11, atol=np.array([1e-12, 1e-12 * w]),
+                        method=method)
+    exact = np.exp(-z * w * t) * (np.cos(wd * t) + z * w / wd * np.sin(wd * t))
+    assert np.abs(y[:, 0] - exact).max() < 1e-8
+    assert nfev > 100
+
+
+def test_a_failed_integration_is_one_line_and_no_warning(recwarn):
+    from design.simulation.lumped import integrate
+    from design.simulation.steady import SimulationDiverged
+
+    def stiff(_t, y):
+        return np.array([y[1], -1e8 * y[0]])
+
+    with pytest.raises(SimulationDiverged, match="LSODA: Excess work") as exc:
+        integrate(stiff, np.array([1.0, 0.0]), np.linspace(0, 10, 11), rtol=1e-10,
+                  atol=np.array([1e-12, 1e-8]), max_steps=50)
+    assert "\n" not in str(exc.value)
+    assert not [w for w in recwarn if "odeint" in str(w.category).lower() or "ODEint" in str(w.message)]

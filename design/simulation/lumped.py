@@ -14,10 +14,11 @@ Two integrators of the one right-hand side :meth:`design.physics.eq1.Lumped.rhs`
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import odeint, solve_ivp
+from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
 from ..errors import InputError
 from ..physics.eq1 import LAWS, Lumped, physical_from_rig
@@ -33,7 +34,8 @@ METHODS = ("LSODA", "DOP853")
 RTOL = {"LSODA": 1e-11, "DOP853": 1e-10}
 
 
-def integrate(f, x0, t_eval, *, rtol: float, atol, method: str = "LSODA", args=()):
+def integrate(f, x0, t_eval, *, rtol: float, atol, method: str = "LSODA", args=(),
+              max_steps: int = 200000):
     """States (len(t_eval), 4) of x' = f(t, x, *args) from x0 at t_eval[0] (= 0), and the
     number of right-hand-side evaluations.
 
@@ -46,8 +48,10 @@ def integrate(f, x0, t_eval, *, rtol: float, atol, method: str = "LSODA", args=(
     identical to serial runs.)
     """
     if method == "LSODA":
-        y, info = odeint(f, x0, t_eval, args=args, rtol=rtol, atol=atol, tfirst=True,
-                         mxstep=200000, full_output=True)
+        with warnings.catch_warnings():  # a failure is raised below, as one line
+            warnings.simplefilter("ignore", ODEintWarning)
+            y, info = odeint(f, x0, t_eval, args=args, rtol=rtol, atol=atol, tfirst=True,
+                             mxstep=max_steps, full_output=True)
         if info["message"] != "Integration successful." or not np.all(np.isfinite(y)):
             raise SimulationDiverged(f"LSODA: {info['message']}")
         return y, int(info["nfe"][-1])
