@@ -1,7 +1,8 @@
 """Accuracy of the sweep fit against independent models (issue 14, point 7).
 
 (a) Data written by ``isola-rig sweep --csv`` on the lumped Eq. (1) (cubic law, scipy's
-DOP853), no noise: the fit (cubic law, H = 7) recovers Δ and c1 to 1e-3 relative.
+LSODA), no noise: the fit (cubic law, H = 7) recovers Δ and c1 to 1e-3 relative (measured:
+Δ 2e-10, c1 8e-6).
 (b) Data from the Drake multibody model of the Table 3 rig built with Δ = 0.32 mm and
 c1 = 0.012 N s/m (the file has 0.30 mm and 0.010 N s/m), three sweeps like Fig. 9's from
 rest (the isola's with the ramped start), 2 % noise, here at coarser steps (the benchmark
