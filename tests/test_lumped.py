@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from shared import FIG3A
-from design.physics.eq1 import physical_from_params, physical_from_rig
+from design.physics.eq1 import physical_from_params
 from design.physics.hb import complex_amplitudes, harmonic_state
 from design.physics.response import frc
 from design.simulation.lumped import steady_state

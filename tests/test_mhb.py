@@ -12,7 +12,7 @@ from design.errors import InputError
 from design.physics import floquet as fq
 from design.physics import isola, mhb
 from design.physics import mhb_singular as ms
-from design.physics.hb import complex_amplitudes, cubic_coefficients, frc_branches, positive_roots
+from design.physics.hb import cubic_coefficients, frc_branches, positive_roots
 from design.physics.response import frc
 from design.physics.params import attachment_force, rig_params
 

@@ -8,7 +8,6 @@ import tomllib
 import numpy as np
 import pytest
 
-from design.physics import isola
 from design.physics.params import rig_params
 from design.study import evaluate as ev_mod
 from design.study import proposal, robust, room
