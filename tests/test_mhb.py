@@ -285,13 +285,17 @@ def test_monodromy_matches_shooting_and_converges(fig3a_frc):
     P, _, _ = mhb.monodromy(X, Om, s, bs)
     Pref, _, _ = mhb.monodromy(X, Om, s, bs, steps=4096)
     assert (np.abs(P - Pref).max(axis=(1, 2)) / np.abs(Pref).max(axis=(1, 2))).max() < 1e-7
-    for b in res.branches:
-        for k in np.linspace(1, b.Omega.size - 2, 4).round().astype(int):
-            _, m, _ = mhb.monodromy(b.x[k:k + 1], [b.Omega[k]], s, bs)
-            orb = fq.shoot([b.Omega[k]], _orbit_state(bs, b.x[k], b.Omega[k])[None], FIG3A, steps=2048)
-            assert orb.converged[0]
-            a, c = np.sort_complex(m[0]), np.sort_complex(orb.multipliers[0])
-            assert np.abs(a - c).max() < 1e-6 * max(1, np.abs(c).max())
+    pts = [(b, k) for b in res.branches
+           for k in np.linspace(1, b.Omega.size - 2, 4).round().astype(int)]
+    Om_k = np.array([b.Omega[k] for b, k in pts])
+    # one batch: each orbit's Newton iterates and period maps are those of shooting it alone
+    orb = fq.shoot(Om_k, np.stack([_orbit_state(bs, b.x[k], b.Omega[k]) for b, k in pts]),
+                   FIG3A, steps=2048)
+    assert orb.converged.all()
+    for j, (b, k) in enumerate(pts):
+        _, m, _ = mhb.monodromy(b.x[k:k + 1], [b.Omega[k]], s, bs)
+        a, c = np.sort_complex(m[0]), np.sort_complex(orb.multipliers[j])
+        assert np.abs(a - c).max() < 1e-6 * max(1, np.abs(c).max())
 
 
 def test_table3_special_points_match_floquet_shooting(table3, table3_cubic):

@@ -636,8 +636,20 @@ def _fold_product(S: np.ndarray) -> np.ndarray:
     return S[:, 0]
 
 
+# step matrices held at once by _rk4_propagator (orbits x steps): 2^13 keep each of its
+# (…, 4, 4) arrays at 1 MB, in cache (one array of 938 orbits x 8193 stages was 1 GB). The
+# Fig. 3(a) FRC's 938 orbits, measured: default monodromy 0.44 -> 0.17 s, 4096 steps 15 ->
+# 2.8 s (2^12: 0.18 / 3.2 s, 2^14: 0.23 / 2.4 s, 2^16: 0.41 / 4.2 s)
+_PROPAGATOR_BLOCK = 1 << 13
+
+
 def _rk4_propagator(x, Om, sys: MHBSystem, bs: Basis, steps: int) -> np.ndarray:
-    """Φ over half a period (odd harmonics) or a period: the product of RK4 step matrices."""
+    """Φ over half a period (odd harmonics) or a period: the product of RK4 step matrices
+    (in blocks of orbits, :data:`_PROPAGATOR_BLOCK` step matrices at a time)."""
+    per = max(1, _PROPAGATOR_BLOCK // steps)
+    if x.shape[0] > per:
+        return np.concatenate([_rk4_propagator(x[i:i + per], Om[i:i + per], sys, bs, steps)
+                               for i in range(0, x.shape[0], per)])
     B, m, mu = x.shape[0], bs.m, sys.mu
     span = np.pi if bs.odd else 2 * np.pi
     h = span / steps
