@@ -452,18 +452,23 @@ _OPS: dict = {}
 
 
 def _ops(sys: MHBSystem, bs: Basis):
-    """Constant matrices of the linear part, L(Ω) = Ω² L2 + Ω L1 + L0 (cached per system)."""
-    key = (sys.mu, sys.zeta_s, sys.zeta, sys.law.lin, bs.ks, bs.N)
+    """Constant matrices of the linear part, L(Ω) = Ω² L2 + Ω L1 + L0.
+
+    L2 and L1 are cached per (μ, ζ_s, ζ, basis); L0 = diag(I, k_lin I) is assembled per call
+    from two cached halves, because k_lin (Ω0², or the exact law's linear stiffness) changes
+    with the parameter a continuation or a singular-point solve varies (the cache keyed on
+    it missed about 3000 times in one `propose`, each miss three np.block calls)."""
+    key = (sys.mu, sys.zeta_s, sys.zeta, bs.ks, bs.N)
     if key not in _OPS:
         m, mu = bs.m, sys.mu
-        D1, D2, I = bs.D1, -np.diag(bs.k2), np.eye(m)
+        D1, D2, I, Z = bs.D1, -np.diag(bs.k2), np.eye(m), np.zeros((m, m))
         L2 = np.block([[(1 + mu) * D2, -mu * D2], [-D2, D2]])
-        L1 = np.block([[2 * sys.zeta_s * D1, 0 * I], [0 * I, 2 * sys.zeta * D1]])
-        L0 = np.block([[I, 0 * I], [0 * I, sys.law.lin * I]])
+        L1 = np.block([[2 * sys.zeta_s * D1, Z], [Z, 2 * sys.zeta * D1]])
         if len(_OPS) > 256:
             _OPS.clear()
-        _OPS[key] = (L2, L1, L0)
-    return _OPS[key]
+        _OPS[key] = (L2, L1, np.block([[I, Z], [Z, Z]]), np.block([[Z, Z], [Z, I]]))
+    L2, L1, L0s, L0w = _OPS[key]
+    return L2, L1, L0s + sys.law.lin * L0w
 
 
 def _linear(sys: MHBSystem, bs: Basis, Om: np.ndarray, order: int = 0) -> np.ndarray:
