@@ -222,21 +222,20 @@ def _check(args) -> None:
         raise InputError("--monte-carlo", args.monte_carlo, "must be a positive integer")
 
 
-def _scan(args, rig, ex, model, room, tols, root, line) -> tuple:
-    """The interval along --param (the rig's input or the room's), then --sensitivity and
-    --monte-carlo on the same executor: (interval result, JSON, Monte Carlo result or None)."""
+def _scan(args, rig, ex, model, room, room_param, bounds, patch, tols, root, line) -> tuple:
+    """The interval along --param (the rig's input or the room's ``room_param``), then
+    --sensitivity and --monte-carlo on the same executor: (interval result, JSON, Monte Carlo
+    result or None)."""
     from ..study.environment import ENV_PARAMS, environment_interval
     from ..study.sensitivity import sensitivities
     from ..study.tolerance import tolerance_interval
 
-    bounds = tuple(args.range) if args.range else None
-    room_param = (args.param or "").removeprefix("environment.")
     if room_param in ENV_PARAMS:
         res = environment_interval(rig, room_param, room[0], room[1], bounds=bounds,
                                    points=args.points, executor=ex, chunk_size=args.chunk_size or 8)
     else:
         res = tolerance_interval(rig, args.param, span=args.span, bounds=bounds, points=args.points,
-                                 patch=args.patch * 1e-3, executor=ex,
+                                 patch=patch, executor=ex,
                                  chunk_size=args.chunk_size or 8, model=model)
     if model is not None:
         c.echo(f"margin model: {model.describe()} (band along the scan: single-harmonic)")
@@ -255,11 +254,11 @@ def _scan(args, rig, ex, model, room, tols, root, line) -> tuple:
     return res, out, mc
 
 
-def _inputs(args, rig, res, tols, room) -> dict:
+def _inputs(args, rig, res, bounds, patch, tols, room) -> dict:
     """The provenance's inputs: the rig file's and every flag that shapes the result."""
     inputs = c.rig_inputs(args.rig, rig) | {
-        "param": res.param, "span": args.span, "range": tuple(args.range) if args.range else None,
-        "points": args.points, "patch": args.patch * 1e-3,
+        "param": res.param, "span": args.span, "range": bounds, "points": args.points,
+        "patch": patch,
         "tolerances": None if tols is None else [t.__dict__ for t in tols],
         "monte_carlo": args.monte_carlo, "ci": args.ci, "confidence": args.confidence,
         "harmonics": args.harmonics, "law": args.law, "verify": args.verify}
@@ -291,7 +290,7 @@ def run(args) -> int:
     c.check_outputs(args, "json", "plot")
     H, law = c.balance_options(args, rig=True)
     model = None if H is None else MarginModel(H, law, args.max_harmonics)
-    c.number("--patch", args.patch, positive=True)
+    patch = c.number("--patch", args.patch, positive=True) * 1e-3
     _check(args)
     rig = load_rig(args.rig)
     tols = root = None
@@ -300,6 +299,7 @@ def run(args) -> int:
         tols = _tolerances(args, rig)  # validate before any work
         root, owned = c.study_checkpoint_root(args, args.json)
     line = c.progress_line(args, "Monte Carlo", "samples")
+    bounds = tuple(args.range) if args.range else None
     room_param = (args.param or "").removeprefix("environment.")
     if room_param in ENV_PARAMS and model is not None:
         raise InputError("--harmonics", args.harmonics, f"applies to the rig's inputs; the room's "
@@ -309,12 +309,13 @@ def run(args) -> int:
         with c.terminate_as_interrupt(), open_executor(
                 workers=args.workers, dask=args.dask,
                 preload=STUDY_PRELOAD + (DRAKE_PRELOAD if args.verify else ())) as ex:
-            res, out, mc = _scan(args, rig, ex, model, room, tols, root, line)
+            res, out, mc = _scan(args, rig, ex, model, room, room_param, bounds, patch, tols,
+                                 root, line)
     except KeyboardInterrupt as exc:
         if root is None:
             raise
         return c.interrupted("tolerance", exc, root)
-    inputs = _inputs(args, rig, res, tols, room)
+    inputs = _inputs(args, rig, res, bounds, patch, tols, room)
     seed = args.seed if args.monte_carlo is not None else None
     c.emit_json(args, out, inputs, seed)
     if args.plot:
