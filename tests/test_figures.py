@@ -154,23 +154,24 @@ def test_proposal_frc_explains_its_arrows(table3):
 
 @pytest.mark.slow
 def test_sweep_plot_legend(table3):
-    """A lumped sweep over the FRC: its steps in the legend, a 'cap reached' entry only when
-    a step hit the cap."""
+    """A lumped sweep over the FRC: its steps in the legend under the model's name, a 'cap
+    reached' entry only when a step hit the cap."""
     from design.report.verification import plot_sweeps
     from design.simulation.lumped import LumpedSimulator
     from design.simulation.steady import SettleOptions
     from design.simulation.stepped import run_sweep
 
     res = run_sweep(LumpedSimulator(table3), [29.0, 28.8], start="ramp", ramp_periods=10,
-                    progress=False)
+                    progress=False, model="lumped")
     ax = plot_sweeps(table3, [("29 -> 28.8 Hz", res, "<")])
     texts = check_legends(ax.figure)
-    assert "Drake 29 -> 28.8 Hz" in texts and not any("cap" in t for t in texts)
+    assert "lumped Eq. (1) 29 -> 28.8 Hz" in texts and not any("cap" in t for t in texts)
+    assert not any("Drake" in t for t in texts)  # the legend once said Drake for lumped steps
     plt.close(ax.figure)
     capped = run_sweep(LumpedSimulator(table3), [29.0], opts=SettleOptions(max_periods=8),
-                       progress=False)
+                       progress=False, model="lumped")
     assert capped.capped
     ax = plot_sweeps(table3, [("29 Hz", capped, "<")])
     texts = check_legends(ax.figure)
-    assert any("cap reached" in t for t in texts) and "Drake 29 Hz" not in texts
+    assert any("cap reached" in t for t in texts) and "lumped Eq. (1) 29 Hz" not in texts
     plt.close(ax.figure)

@@ -42,12 +42,18 @@ def plot_fig9(rig, rows, frc=None, path=None, prov=None):
     return ax.figure
 
 
+# a sweep's model (SweepResult.model, from multibody.sweep.simulator_description) in a legend
+MODEL_NAMES = {"drake": "Drake", "lumped": "lumped Eq. (1)"}
+
+
 def plot_sweeps(rig, sweeps, frc=None, ax=None, title: str | None = None,
                 f_range: tuple[float, float] | None = None):
-    """Drake steps over the analytical FRC in the style of Fig. 9.
+    """Simulated steps over the analytical FRC in the style of Fig. 9.
 
-    ``sweeps``: list of (label, SweepResult, marker[, colour]). Settled steps filled, capped
-    hollow. Markers as in Fig. 9: squares (a), right-pointing (b), left-pointing (c) triangles.
+    ``sweeps``: list of (label, SweepResult, marker[, colour]); the legend names the model
+    each sweep ran on (its ``model``: Drake, or the lumped Eq. (1)). Settled steps filled,
+    capped hollow. Markers as in Fig. 9: squares (a), right-pointing (b), left-pointing (c)
+    triangles.
     """
     import matplotlib.pyplot as plt
 
@@ -66,11 +72,12 @@ def plot_sweeps(rig, sweeps, frc=None, ax=None, title: str | None = None,
         label, s, marker = item[:3]
         ok = np.array([st.settled for st in s.steps], dtype=bool)
         col = item[3] if len(item) > 3 else colours.get(marker, "tab:orange")
+        who = MODEL_NAMES.get(s.model, "simulated")
         ax.plot(s.f[ok], s.acc[ok], marker, ls="none", ms=4, mfc=col, mec="k", mew=0.4,
-                label=f"Drake {label}", zorder=6)
+                label=f"{who} {label}", zorder=6)
         if (~ok).any():
             ax.plot(s.f[~ok], s.acc[~ok], marker, ls="none", ms=4, mfc="none", mec=col, mew=0.8,
-                    label=f"Drake {label}: cap reached (not steady)", zorder=6)
+                    label=f"{who} {label}: cap reached (not steady)", zorder=6)
     ax.set_xlim(*f_range)
     legend_inside(ax, fontsize=7, loc="upper left")
     return ax
