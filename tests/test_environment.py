@@ -18,7 +18,7 @@ from design.study.catalogue import DEFAULT_CATALOGUE, catalogue_from_dict, load_
 from design.study.environment import (MATERIAL_KEYS, DriftMaterials, EnvironmentBox, EnvState,
                                       Material, drift_map, drift_materials, effective_rig,
                                       environment_corners, environment_grid,
-                                      environment_interval, load_materials,
+                                      environment_interval, load_materials, same_decimals,
                                       stretch_range, material_from_dict, relaxed_fraction,
                                       worst_over_environment)
 from design.study.tolerance import tolerance_interval
@@ -229,7 +229,17 @@ def test_temperature_interval_agrees_with_the_stretch_interval(table3):
     assert set(res.to_json()) == keys
     j = res.to_json()
     assert j["param"] == "environment.temperature" and j["unit"] == "K" and j["value"] == 0.0
-    assert "ΔT" in res.summary()
+    lo, hi = same_decimals(*res.interval)
+    assert res.summary() == f"isola for {lo} K < ΔT < {hi} K"
+    # both ends with the decimals of the larger's four significant digits
+    assert lo.count(".") == hi.count(".") and len(lo.split(".")[-1]) == len(hi.split(".")[-1])
+
+
+def test_room_interval_ends_share_their_decimals():
+    assert same_decimals(-15.1612, 6.22071) == ("-15.16", "6.22")
+    assert same_decimals(-0.31234, 0.0421) == ("-0.3123", "0.0421")
+    assert same_decimals(-250.4, 1234.56) == ("-250", "1235")
+    assert same_decimals(0.0, 0.0) == ("0", "0")
 
 
 def test_humidity_and_hours_intervals(table3):

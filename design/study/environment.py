@@ -684,10 +684,19 @@ class EnvironmentToleranceResult(_tolerance_result_class()):
         what = {"temperature": "ΔT", "humidity": "ΔRH", "hours": "hours after assembly"}[self.name]
         if self.interval is None:
             return f"no isola at {what} = {self.value:.4g} {u}"
-        lo, hi = self.interval
-        left = f"{lo:.4g} {u}" + (" (scan limit)" if self.open_ends[0] else "")
-        right = f"{hi:.4g} {u}" + (" (scan limit)" if self.open_ends[1] else "")
+        lo, hi = same_decimals(*self.interval)
+        left = f"{lo} {u}" + (" (scan limit)" if self.open_ends[0] else "")
+        right = f"{hi} {u}" + (" (scan limit)" if self.open_ends[1] else "")
         return f"isola for {left} < {what} < {right}"
+
+
+def same_decimals(lo: float, hi: float, digits: int = 4) -> tuple[str, str]:
+    """Both ends of an interval of a room variable with the decimals that give the larger
+    end ``digits`` significant digits: an offset's ends often straddle zero and differ in
+    size ("-15.16 < ΔT < 6.22", not "-15.16 < ΔT < 6.221")."""
+    big = max(abs(lo), abs(hi))
+    dec = 0 if big == 0 or not math.isfinite(big) else max(0, digits - 1 - math.floor(math.log10(big)))
+    return f"{lo:.{dec}f}", f"{hi:.{dec}f}"
 
 
 # ----------------------------------------------------------------------------------------
@@ -815,7 +824,7 @@ __all__ = ["Material", "MATERIAL_KEYS", "material_from_dict", "materials_from_di
            "load_materials", "EnvironmentBox", "environment_from_dict", "EnvState",
            "DriftMaterials", "drift_materials", "relaxed_fraction", "EffectiveRig",
            "hygrothermal_stretch", "gravity_share", "effective_rig", "environment_corners",
-           "environment_grid", "isola_margin", "stretch_range", "EnvironmentWorst", "delta_extremes",
+           "environment_grid", "isola_margin", "stretch_range", "EnvironmentWorst", "delta_extremes", "same_decimals",
            "worst_over_environment", "DEFAULT_MATERIALS", "ENV_PARAMS", "evaluate_environment",
            "environment_margin", "environment_interval", "EnvironmentToleranceResult",
            "fold_jumps", "DriftMap", "drift_map"]
