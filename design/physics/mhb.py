@@ -677,7 +677,8 @@ def _rk4_propagator(x, Om, sys: MHBSystem, bs: Basis, steps: int) -> np.ndarray:
     # each step's transition matrix: the RK4 step of Ṡ = A(θ) S from S = I (all steps at once)
     A1, A2, A4 = A[:, 0:-1:2], A[:, 1::2], A[:, 2::2]
     I = np.broadcast_to(np.eye(4), A1.shape)
-    S = rk4_step(lambda X, Ai: Ai @ X, I, h, A1, A2, A4)
+    # the first stage is A1 @ I = A1 exactly (finite entries): not multiplied out
+    S = rk4_step(lambda X, Ai: Ai if X is I else Ai @ X, I, h, A1, A2, A4)
     return _fold_product(S)
 
 
