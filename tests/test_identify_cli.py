@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import numpy as np
@@ -44,6 +45,16 @@ def test_compare_writes_json_and_plot(sweeps_csv, tmp_path, capsys):
                       "isola_observed_hz", "provenance"}
     assert {"sweep", "f_hz", "acc", "branch", "rel_error"} <= set(d["points"][0])
     assert png.stat().st_size > 10000
+    # the provenance names the data by its bytes, not only by where it lay
+    inp = d["provenance"]["inputs"]
+    assert inp["data"] == str(sweeps_csv)
+    assert inp["data_sha256"] == hashlib.sha256(sweeps_csv.read_bytes()).hexdigest()
+
+
+def _rig_file_provenance(path) -> dict:
+    """The provenance line (a JSON comment) of a rig file that `fit --out` wrote."""
+    (line,) = [ln for ln in path.read_text().splitlines() if ln.startswith("# {")]
+    return json.loads(line[2:])
 
 
 @pytest.mark.slow
@@ -149,6 +160,13 @@ def test_fit_from_jumps_alone(tmp_path, capsys):
     assert p["ci"][0] <= TRUTH["attachment.stretch"] <= p["ci"][1]
     assert [j["candidate"] for j in d["jumps_fitted"]] == ["main_up", "isola_up", "isola_down"]
     assert load_rig(out_rig).attachment.stretch == pytest.approx(p["value"])
+    # the fitted rig file says what it was fitted to: the data file and its hash, the flags
+    prov = _rig_file_provenance(out_rig)
+    inp = prov["inputs"]
+    assert inp["jumps"] == str(path) and inp["data"] is None
+    assert inp["jumps_sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert inp["rig_file"] == str(TABLE3) and inp["step"] == 0 and inp["jump_sd"] == 0.01
+    assert "rig_text" not in inp and prov["git_commit"] == d["provenance"]["git_commit"]
 
 
 @pytest.mark.parametrize("text, msg", [
@@ -243,8 +261,14 @@ def test_fit_with_a_temperature_column_holds_at_the_reference(tmp_path, capsys):
         sweeps.append(s)
     csv, js = tmp_path / "t.csv", tmp_path / "t.json"
     write_sweeps(csv, sweeps, {})
-    rc, _, _ = _run(["fit", TABLE3, csv, "--reference-temperature", "23", "--json", js], capsys)
+    from design.study.catalogue import DEFAULT_CATALOGUE
+
+    rc, _, _ = _run(["fit", TABLE3, csv, "--reference-temperature", "23", "--catalogue",
+                     DEFAULT_CATALOGUE, "--json", js], capsys)
     assert rc == 0
     d = json.loads(js.read_text())
     assert d["temperature_reference_c"] == 23.0
+    inp = d["provenance"]["inputs"]  # the catalogue gives the materials: it is an input
+    assert inp["catalogue"] == str(DEFAULT_CATALOGUE)
+    assert inp["catalogue_sha256"] == hashlib.sha256(DEFAULT_CATALOGUE.read_bytes()).hexdigest()
     assert abs(d["params"]["attachment.stretch"]["value"] - TRUTH["attachment.stretch"]) < 1e-6

@@ -148,6 +148,13 @@ def test_modes_cli_json(tmp_path, capsys):
     assert {"modes", "equilibrium", "provenance"} <= set(data)
     assert all({"f_hz", "zeta", "label"} <= set(m) for m in data["modes"])
     assert {"sag", "tilt"} <= set(data["equilibrium"])
+    assert data["provenance"]["inputs"]["gravity"] is True
+    # without gravity the modes differ, and the provenance says why
+    off = tmp_path / "modes-off.json"
+    assert main(["modes", str(MODELS_DIR / "table3.toml"), "--no-gravity", "--json", str(off)]) == 0
+    data_off = json.loads(off.read_text())
+    assert data_off["provenance"]["inputs"]["gravity"] is False
+    assert data_off["equilibrium"]["sag"] != data["equilibrium"]["sag"]
 
 
 def test_modes_cli_rejects_n3(tmp_path, capsys, table1):
@@ -162,10 +169,17 @@ def test_modes_cli_rejects_n3(tmp_path, capsys, table1):
 
 def test_animate_cli_writes_offline_html(tmp_path, capsys):
     out = tmp_path / "rig.html"
+    js = tmp_path / "rig.json"
     assert main(["animate", str(MODELS_DIR / "table3.toml"), "--f-hz", "30", "--out", str(out),
-                 "--settle", "0.05", "--periods", "1"]) == 0
+                 "--settle", "0.05", "--periods", "1", "--json", str(js)]) == 0
     page = out.read_text()
     assert 'id="isola-rig-provenance"' in page
+    # the page and the JSON name every flag that shaped the recording
+    blob = re.search(r'id="isola-rig-provenance">(.*?)</script>', page).group(1)
+    for inputs in (json.loads(blob.replace("<\\/", "</"))["inputs"],
+                   json.loads(js.read_text())["provenance"]["inputs"]):
+        assert (inputs["f_hz"], inputs["periods"], inputs["settle"], inputs["tension_only"]) == \
+            (30.0, 1, 0.05, False)
     # self-contained: three.js and meshcat are inlined, no script is fetched
     assert re.search(r"<script[^>]*\bsrc=", page) is None
     assert "minimum line tension" in capsys.readouterr().out

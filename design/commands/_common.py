@@ -90,6 +90,20 @@ def rig_inputs(rig_path: str | None, rig=None) -> dict:
     return out
 
 
+def file_inputs(**paths) -> dict:
+    """Data files a result was computed from, for the provenance: each path (None when not
+    given) and the SHA-256 of its bytes as read (``<name>_sha256``), so that a result names
+    the very data it came from, not only where it lay."""
+    import hashlib
+
+    out = {}
+    for name, path in paths.items():
+        out[name] = None if path is None else str(path)
+        if path is not None:
+            out[f"{name}_sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    return out
+
+
 def echo(line: str = "") -> None:
     print(line, file=sys.stdout)
 

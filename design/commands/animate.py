@@ -79,8 +79,10 @@ def run(args) -> int:
     elif ten["slack"]:
         c.echo(f"  SLACK: {', '.join(ten['slack'])} went slack (tension-only lines)")
     page = recording_html(sv.trajectory, slowdown=args.slowdown)
-    prov = provenance(c.rig_inputs(args.rig, rig) | {"f_hz": f, "periods": args.periods,
-                                                     "slowdown": args.slowdown})
+    inputs = c.rig_inputs(args.rig, rig) | {"f_hz": f, "periods": args.periods,
+                                            "slowdown": args.slowdown, "settle": args.settle,
+                                            "tension_only": bool(args.tension_only)}
+    prov = provenance(inputs)
     blob = json.dumps(prov).replace("</", "<\\/")
     page = page.replace("<title>Drake MeshCat</title>",
                         f"<title>isola-rig: {html.escape(rig.name)} at {f:g} Hz</title>\n"
@@ -91,5 +93,5 @@ def run(args) -> int:
     out = {"f_hz": f, "response": r, "line_tensions": ten, "tension_only": sv.tension_only,
            "springs_went_slack": sv.springs_went_slack, "settle_time": sv.trajectory.settle_time,
            "landed": landed.to_json()}
-    c.emit_json(args, out, c.rig_inputs(args.rig, rig))
+    c.emit_json(args, out, inputs)
     return 0

@@ -96,8 +96,8 @@ def run(args) -> int:
     data = read_sweeps(args.data)
     res = compare(rig, data, tol=args.tol, law=args.law, labels=args.labels)
     _print(res, rig)
-    inputs = c.rig_inputs(args.rig, rig) | {"data": str(args.data), "tol": args.tol,
-                                             "law": args.law, "labels": args.labels}
+    inputs = c.rig_inputs(args.rig, rig) | c.file_inputs(data=args.data) | {
+        "tol": args.tol, "law": args.law, "labels": args.labels}
     c.emit_json(args, res.to_json(), inputs)
     if args.json:
         c.echo(f"JSON: {args.json}")

@@ -149,7 +149,10 @@ def _write_rig(args, fitted, what: str, lines: list[str], prov: dict) -> None:
     from ..rig import rig_from_dict
     import tomllib
 
-    short = {k: prov.get(k) for k in ("command", "git_commit", "versions", "created_utc", "seed")}
+    # the inputs without the rig's text and table (the file the fit started from is named,
+    # with the data files' hashes and the flags)
+    short = {"inputs": {k: v for k, v in prov["inputs"].items() if k not in ("rig_text", "rig")}}
+    short |= {k: prov.get(k) for k in ("command", "git_commit", "versions", "created_utc", "seed")}
     text = _fitted_toml(fitted, [what] + lines + [json.dumps(short)])
     rig_from_dict(tomllib.loads(text), name=Path(args.out).stem, source=args.out)  # valid
     atomic_write_text(args.out, text)
@@ -239,9 +242,12 @@ def run(args) -> int:
     from ..rig import load_rig
 
     rig = load_rig(args.rig)
-    inputs = c.rig_inputs(args.rig, rig) | {k: getattr(args, k) for k in (
-        "data", "jumps", "ringdown", "params", "box", "law", "labels", "harmonics", "loss", "seed",
-        "reference_c", "jump_sd", "step", "mass_sd")}
+    inputs = (c.rig_inputs(args.rig, rig)
+              | c.file_inputs(data=args.data, jumps=args.jumps, ringdown=args.ringdown,
+                              catalogue=args.catalogue)
+              | {k: getattr(args, k) for k in ("params", "box", "law", "labels", "harmonics",
+                                               "loss", "seed", "reference_c", "jump_sd", "step",
+                                               "mass_sd")})
     prov = provenance(inputs, args.seed)
     if args.plot:  # the figures' modules only when a figure is asked for
         import matplotlib
@@ -352,8 +358,8 @@ def _run_shaker(args) -> int:
         c.echo(f"  {n} = {d['value']:.6g} {d.get('unit', '')}")
     for w in res.warnings:
         c.echo(f"  warning: {w}")
-    inputs = {"shaker_data": str(args.shaker), "mass": args.mass, "force": args.force,
-              "base": args.base}
+    inputs = c.file_inputs(shaker_data=args.shaker, base=args.base) | {"mass": args.mass,
+                                                                       "force": args.force}
     prov = provenance(inputs)
     if args.json:
         c.emit_json(args, res.to_json(), inputs)

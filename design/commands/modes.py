@@ -72,5 +72,5 @@ def run(args) -> int:
            + ", ".join(f"{f:.2f} Hz (zeta {z:.4f})" for f, z in lumped))
     out = res.to_json()
     out["lumped_modes"] = [{"f_hz": f, "zeta": z} for f, z in lumped]
-    c.emit_json(args, out, c.rig_inputs(args.rig, rig))
+    c.emit_json(args, out, c.rig_inputs(args.rig, rig) | {"gravity": not args.no_gravity})
     return 0
