@@ -77,8 +77,13 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    from .commands._common import Terminated, terminate_as_interrupt
+
     try:
-        return int(args._run(args) or 0)
+        # SIGTERM stops any command as Ctrl-C does: the files it was writing (temporary files,
+        # a report's staging folder) are removed on the way out, none is left half-written
+        with terminate_as_interrupt():
+            return int(args._run(args) or 0)
     except InputError as err:
         print(f"isola-rig {args.command}: error: {err}", file=sys.stderr)
         return 2
@@ -90,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
               f"({type(err).__name__}: {err}); the input is at the edge of what the computation "
               "handles", file=sys.stderr)
         return 2
+    except Terminated:
+        print(f"isola-rig {args.command}: terminated", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"isola-rig {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -195,6 +195,43 @@ def test_rerun_replaces_the_report(small_file, report):
     assert (out / "proposal-1.toml").exists()
 
 
+# the CLI with save_figure held up: it marks a file, then waits for the test's signal
+_HELD_FIGURE = """
+import sys, time
+from pathlib import Path
+import design.io as io
+real, marker = io.save_figure, Path(sys.argv[1])
+def held(*a, **k):
+    marker.write_text("writing")
+    time.sleep(60)
+    return real(*a, **k)
+io.save_figure = held
+from design.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.slow
+def test_sigterm_while_the_report_is_written_leaves_nothing(small_file, tmp_path):
+    import signal
+    import time
+
+    out, marker = tmp_path / "report", tmp_path / "marker"
+    proc = subprocess.Popen([sys.executable, "-c", _HELD_FIGURE, str(marker), "propose",
+                             "--catalogue", str(small_file), "--top", "2", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while not marker.exists():  # the rig files are in the staging folder, a figure is next
+        assert proc.poll() is None and time.monotonic() - t0 < 120, proc.communicate()
+        time.sleep(0.02)
+    assert any(p.name.startswith(".report.") for p in tmp_path.iterdir())  # staging
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143
+    assert err.strip().splitlines() == ["isola-rig propose: terminated"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["marker"]  # no report, no staging
+
+
 def test_json_only_writes_rigs_beside_it(small_file, tmp_path):
     js = tmp_path / "only.json"
     r = _run("--catalogue", small_file, "--top", 1, "--json", js)
