@@ -269,6 +269,6 @@ def test_fit_with_a_temperature_column_holds_at_the_reference(tmp_path, capsys):
     d = json.loads(js.read_text())
     assert d["temperature_reference_c"] == 23.0
     inp = d["provenance"]["inputs"]  # the catalogue gives the materials: it is an input
-    assert inp["catalogue"] == str(DEFAULT_CATALOGUE)
+    assert inp["catalogue_file"] == str(DEFAULT_CATALOGUE)
     assert inp["catalogue_sha256"] == hashlib.sha256(DEFAULT_CATALOGUE.read_bytes()).hexdigest()
     assert abs(d["params"]["attachment.stretch"]["value"] - TRUTH["attachment.stretch"]) < 1e-6

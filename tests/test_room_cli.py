@@ -1,5 +1,6 @@
 """`tolerance --param temperature|humidity|hours`, `--sensitivity` with the room, `drift`, bad input."""
 
+import hashlib
 import json
 import math
 
@@ -94,6 +95,10 @@ def test_drift_json_plot_and_what_a_lab_reads(tmp_path, capsys):
     assert "start at least" in out and "hold the room to" in out
     d = _json(js)
     assert len(d["temperatures_K"]) == 7 and len(d["hours"]) == 9
+    # the catalogue the room came from (the shipped one), by path and by its bytes
+    inp = json.loads(js.read_text())["provenance"]["inputs"]
+    assert inp["catalogue_file"] == str(DEFAULT_CATALOGUE)
+    assert inp["catalogue_sha256"] == hashlib.sha256(DEFAULT_CATALOGUE.read_bytes()).hexdigest()
     assert len(d["jump_up_hz"]) == 7 and len(d["jump_up_hz"][0]) == 9
     s = d["summary"]
     assert s["worst"]["slack"] is False and s["worst"]["margin_environment"] > 0

@@ -1,6 +1,7 @@
 """Stepped-sine engine (design.simulation.steady / stepped) on the lumped Eq. (1) and synthetic data:
 harmonics, extrapolation, the steady-state criterion, the cap, jumps, checkpoints, the CLI."""
 
+import hashlib
 import json
 import math
 
@@ -198,6 +199,10 @@ def test_cli_sweep_lumped_json_keys_and_resume(table3, tmp_path, capsys):
                  "lumped", "--start", str(js), "--json", str(js2), "--no-progress"]) == 0
     d2 = json.loads(js2.read_text())
     assert d2["steps"][0]["acc"] == pytest.approx(d["steps"][-1]["acc"], rel=0.05)
+    # the start state is an input: the file it came from, by path and by its bytes
+    inp2 = d2["provenance"]["inputs"]
+    assert inp2["start"] == inp2["start_file"] == str(js)
+    assert inp2["start_sha256"] == hashlib.sha256(js.read_bytes()).hexdigest()
 
 
 def test_cli_sweep_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):

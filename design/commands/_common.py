@@ -92,15 +92,17 @@ def rig_inputs(rig_path: str | None, rig=None) -> dict:
 
 def file_inputs(**paths) -> dict:
     """Data files a result was computed from, for the provenance: each path (None when not
-    given) and the SHA-256 of its bytes as read (``<name>_sha256``), so that a result names
-    the very data it came from, not only where it lay."""
+    given) and the SHA-256 of its bytes as read (``<name>_sha256``, a trailing ``_file``
+    dropped: ``catalogue_file`` -> ``catalogue_sha256``), so that a result names the very
+    data it came from, not only where it lay."""
     import hashlib
 
     out = {}
     for name, path in paths.items():
         out[name] = None if path is None else str(path)
         if path is not None:
-            out[f"{name}_sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+            base = name[:-len("_file")] if name.endswith("_file") else name
+            out[f"{base}_sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     return out
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 from ..errors import InputError
+from . import _common as c
 
 # flag -> (box key, unit)
 BOX_FLAGS = {"temperature": ("temperature", "K"), "humidity": ("humidity", "%RH"),
@@ -70,8 +71,8 @@ def room_from_args(args):
             table[f"{role}_material"] = v
     box = environment_from_dict(table, materials=cat.materials, source="command line")
     mats = drift_materials(_with_box(cat, box))
-    inputs = {"catalogue_file": str(getattr(args, "catalogue", None) or DEFAULT_CATALOGUE),
-              "environment": box.to_json(), "materials": mats.to_json()}
+    inputs = c.file_inputs(catalogue_file=getattr(args, "catalogue", None) or DEFAULT_CATALOGUE) | {
+        "environment": box.to_json(), "materials": mats.to_json()}
     return mats, box, inputs
 
 

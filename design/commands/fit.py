@@ -244,7 +244,7 @@ def run(args) -> int:
     rig = load_rig(args.rig)
     inputs = (c.rig_inputs(args.rig, rig)
               | c.file_inputs(data=args.data, jumps=args.jumps, ringdown=args.ringdown,
-                              catalogue=args.catalogue)
+                              catalogue_file=args.catalogue)
               | {k: getattr(args, k) for k in ("params", "box", "law", "labels", "harmonics",
                                                "loss", "seed", "reference_c", "jump_sd", "step",
                                                "mass_sd")})

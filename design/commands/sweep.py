@@ -144,6 +144,7 @@ def _inputs(args, rig) -> dict:
     return c.rig_inputs(args.rig, rig) | {
         "from_hz": args.f_from, "to_hz": args.f_to, "step_hz": args.step, "start": args.start,
         **({"ramp_periods": args.ramp_periods} if args.start == "ramp" else {}),
+        **(c.file_inputs(start_file=args.start) if args.start not in ("rest", "ramp") else {}),
         "model": args.model, "tol": args.tol, "max_periods": args.max_periods,
         "gravity": not args.no_gravity}
 
