@@ -41,7 +41,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .errors import InputError
-from .io import atomic_write_text, to_jsonable
+from .io import atomic_write_text, probe_folder, to_jsonable
 
 FORMAT = 1  # of the study checkpoint files
 
@@ -141,6 +141,7 @@ def check_checkpoint_root(root: str | Path, flag: str = "--checkpoint") -> Path:
     parent = r.parent if str(r.parent) else Path(".")
     if not r.exists() and not parent.is_dir():
         raise InputError(flag, str(root), "its parent folder does not exist")
+    probe_folder(r if r.is_dir() else parent, flag, str(root))
     return r
 
 

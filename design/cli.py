@@ -72,6 +72,8 @@ def _where(err: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    import numpy as np
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
@@ -87,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"isola-rig {args.command}: error: {err}", file=sys.stderr)
         return 2
-    except (FloatingPointError, OverflowError, ZeroDivisionError) as err:
+    except (FloatingPointError, OverflowError, ZeroDivisionError, np.linalg.LinAlgError) as err:
         # The last resort: inputs are checked when read (design.rig, design.physics.params),
         # so this is an input at the edge of what the numerics handle. One line that says
         # where, instead of a traceback.
@@ -107,6 +109,12 @@ def main(argv: list[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
+    except OSError as err:
+        # the last resort for a file that could not be read or written after the checks
+        # (they probe every output folder before any work): one line naming the file
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"isola-rig {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

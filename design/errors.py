@@ -101,6 +101,13 @@ def read_toml(path: str | Path, field: str, missing: str = "no such file") -> tu
     if not path.is_file():
         raise InputError(field, src, missing)
     try:
-        return tomllib.loads(path.read_text()), src
+        text = path.read_text(encoding="utf-8-sig")  # -sig: an editor's byte-order mark
+    except UnicodeDecodeError as exc:
+        raise InputError(field, src, f"is not a UTF-8 text file (byte 0x{exc.object[exc.start]:02x} "
+                         f"at offset {exc.start}); save it as UTF-8") from None
+    except OSError as exc:
+        raise InputError(field, src, f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        return tomllib.loads(text), src
     except tomllib.TOMLDecodeError as exc:
         raise InputError(field, src, f"is not valid TOML ({exc})") from None

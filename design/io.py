@@ -89,7 +89,23 @@ def check_writable(path: str | Path | None, flag: str = "output") -> Path | None
         raise InputError(flag, str(path), "its folder does not exist")
     if p.is_dir():
         raise InputError(flag, str(path), "is a folder; give a file name")
+    probe_folder(parent, flag, str(path))
     return p
+
+
+def probe_folder(folder: str | Path, flag: str, value: str) -> None:
+    """Fail before any work if no file can be created in ``folder``: a temporary file of the
+    kind the atomic writes use is created and removed (a permission check alone passes for
+    root on a read-only or immutable folder)."""
+    try:
+        fd, tmp = _create_temporary(Path(folder) / ".isola-rig-probe")
+    except OSError as exc:
+        raise InputError(flag, value, f"cannot be written there ({exc.strerror or exc})") from None
+    os.close(fd)
+    try:
+        os.unlink(tmp)
+    except OSError:
+        pass
 
 
 def _create_temporary(path: Path) -> tuple[int, Path]:

@@ -185,7 +185,9 @@ def test_animate_cli_writes_offline_html(tmp_path, capsys):
     assert "minimum line tension" in capsys.readouterr().out
 
 
-def test_animate_cli_bad_frequency_writes_nothing(tmp_path):
+@pytest.mark.parametrize("extra", [["--f-hz", "0"], ["--f-hz", "25", "--periods", "100000000"]])
+def test_animate_cli_bad_frequency_writes_nothing(tmp_path, capsys, extra):
     out = tmp_path / "rig.html"
-    assert main(["animate", str(MODELS_DIR / "table3.toml"), "--f-hz", "0", "--out", str(out)]) == 2
+    assert main(["animate", str(MODELS_DIR / "table3.toml"), *extra, "--out", str(out)]) == 2
     assert not out.exists()
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

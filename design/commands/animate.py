@@ -18,6 +18,11 @@ tension-only lines (or use --tension-only from the start). Units: --f-hz in Hz,
 example: isola-rig animate models/table3.toml --f-hz 30 --out rig30.html"""
 
 
+# periods an animation records: 1000 periods at the default frame rate are already a page
+# of tens of MB
+MAX_PERIODS = 1000
+
+
 def add_arguments(p):
     c.add_rig(p)
     p.add_argument("--f-hz", dest="f_hz", type=float, required=True, help="drive frequency, Hz")
@@ -45,8 +50,9 @@ def run(args) -> int:
 
     c.check_outputs(args, "out", "json")
     f = c.number("--f-hz", args.f_hz, positive=True)
-    if args.periods < 1:
-        raise InputError("--periods", args.periods, "must be a positive integer")
+    if not 1 <= args.periods <= MAX_PERIODS:
+        raise InputError("--periods", args.periods, f"must be an integer from 1 to {MAX_PERIODS} "
+                         "(the page holds every frame)")
     c.number("--slowdown", args.slowdown, positive=True)
     if args.settle is not None:
         c.number("--settle", args.settle, nonnegative=True)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from . import _common as c
 from ..errors import InputError
+from ..io import probe_folder
 
 HELP = "propose buildable rigs (D, d_w, stretch, m) whose inner detached curve survives the tolerances"
 DESCRIPTION = HELP + """
@@ -72,6 +73,7 @@ def check_out_dir(path: str) -> Path:
     parent = d.parent if str(d.parent) else Path(".")
     if not parent.is_dir():
         raise InputError("--out", path, "its parent folder does not exist")
+    probe_folder(parent, "--out", path)  # the report is staged beside it
     if d.exists():
         if not d.is_dir():
             raise InputError("--out", path, "is a file; give a folder name")

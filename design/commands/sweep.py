@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -85,15 +86,20 @@ def _start_state(arg: str):
         data = json.loads(path.read_text())
     except ValueError as exc:
         raise InputError("--start", arg, f"is not valid JSON ({exc})") from None
-    state = data.get("final_state", data.get("state"))
+    state = data.get("final_state", data.get("state")) if isinstance(data, dict) else None
     if not isinstance(state, list) or not state:
         raise InputError("--start", arg, "has no 'final_state' (sweep output) or 'state' list")
     import numpy as np
 
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in state):
+        raise InputError("--start", arg, "its state must be a list of numbers")
     x = np.asarray(state, dtype=float)
     if not np.all(np.isfinite(x)):
         raise InputError("--start", arg, "state contains non-finite values")
-    return x, float(data.get("phase", 0.0))
+    phase = data.get("phase", 0.0)
+    if not (isinstance(phase, (int, float)) and not isinstance(phase, bool) and math.isfinite(phase)):
+        raise InputError("--start", arg, f"its phase {phase!r} must be a finite number (rad)")
+    return x, float(phase)
 
 
 def _check_flags(args, freqs) -> None:

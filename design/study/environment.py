@@ -196,8 +196,8 @@ def load_materials(path: str | Path | None = None) -> dict[str, Material]:
         return dict(_MATERIALS_CACHE)
     p = Path(DEFAULT_MATERIALS if path is None else path)
     try:
-        data = tomllib.loads(p.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        data = tomllib.loads(p.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputError("materials", str(p), f"cannot be read ({exc})") from None
     mats = materials_from_dict(data, source=str(p))
     if path is None:

@@ -162,6 +162,8 @@ def read_table(path: str | Path, allowed: Sequence[str], *, field: str = "DATA",
         text = path.read_text(encoding="utf-8-sig")  # -sig: a spreadsheet's byte-order mark
     except UnicodeDecodeError:
         raise InputError(field, src, "is not a UTF-8 text file") from None
+    except OSError as exc:
+        raise InputError(field, src, f"cannot be read ({exc.strerror or exc})") from None
     header: list[str] | None = None
     header_line = 0
     rows: list[tuple[int, list[str]]] = []

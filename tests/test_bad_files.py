@@ -1,0 +1,120 @@
+"""Files a lab may hand the tool by mistake, and folders it cannot write: one line naming the
+flag or file, exit status 2, nothing written (found by an audit that ran every command on
+some 2500 bad inputs)."""
+
+import errno
+import json
+import os
+
+import pytest
+
+import design.io as io
+from design.cli import main
+from design.rig import MODELS_DIR
+
+TABLE3 = MODELS_DIR / "table3.toml"
+
+
+def _one_line(capsys) -> str:
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    return err
+
+
+@pytest.mark.parametrize("data, what", [
+    ("# réglage du banc\n".encode("latin-1") + TABLE3.read_bytes(), "byte 0xe9"),
+    (b"\x89PNG\r\n\x1a\n\x82\x00\xff", "not a UTF-8 text file"),
+    (TABLE3.read_text().encode("utf-16"), "not a UTF-8 text file"),
+])
+def test_a_rig_file_that_is_not_utf8_is_one_line(tmp_path, capsys, data, what):
+    rig = tmp_path / "rig.toml"
+    rig.write_bytes(data)
+    out = tmp_path / "p.json"
+    assert main(["params", str(rig), "--json", str(out)]) == 2
+    err = _one_line(capsys)
+    assert "RIG" in err and str(rig) in err and what in err and "save it as UTF-8" in err
+    assert not out.exists()
+
+
+def test_a_byte_order_mark_is_read_past(tmp_path, capsys):
+    rig = tmp_path / "rig.toml"
+    rig.write_bytes(b"\xef\xbb\xbf" + TABLE3.read_bytes())  # as some editors save UTF-8
+    assert main(["params", str(rig)]) == 0
+    assert "mu  = 0.01875" in capsys.readouterr().out
+
+
+def test_a_catalogue_that_is_not_utf8_is_one_line(tmp_path, capsys):
+    cat = tmp_path / "parts.toml"
+    cat.write_bytes(b"# \xe9tag\xe8re\n")
+    assert main(["propose", "--catalogue", str(cat)]) == 2
+    assert "--catalogue" in _one_line(capsys)
+
+
+def _refuse_in(folder, monkeypatch):
+    """Files cannot be created in ``folder`` (as on a read-only mount, which stops root too)."""
+    real = io._create_temporary
+
+    def create(path):
+        if os.path.dirname(os.path.abspath(path)) == str(folder):
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(path))
+        return real(path)
+
+    monkeypatch.setattr(io, "_create_temporary", create)
+
+
+@pytest.mark.parametrize("argv", [
+    ["params", str(TABLE3), "--json", "{ro}/p.json"],
+    ["frc", str(TABLE3), "--points", "200", "--no-floquet", "--json", "{ok}/f.json", "--plot",
+     "{ro}/f.png"],
+    ["propose", "--top", "1", "--out", "{ro}/report"],
+    ["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5", "--step", "0.5",
+     "--no-progress", "--csv", "{ok}/s.csv", "--checkpoint", "{ro}/s.ck"],
+])
+def test_an_unwritable_output_folder_is_found_before_any_work(tmp_path, capsys, monkeypatch, argv):
+    ro, ok = tmp_path / "ro", tmp_path / "ok"
+    ro.mkdir()
+    ok.mkdir()
+    _refuse_in(ro, monkeypatch)
+    assert main([a.format(ro=ro, ok=ok) for a in argv]) == 2
+    err = _one_line(capsys)
+    assert "cannot be written there (Read-only file system)" in err
+    assert os.listdir(ro) == [] and os.listdir(ok) == []  # nothing written, not even the others
+
+
+@pytest.mark.parametrize("content, what", [
+    ([0.0, 0.0, 0.0, 0.0], "no 'final_state'"),
+    ({"final_state": ["a", "b", "c", "d"]}, "must be a list of numbers"),
+    ({"final_state": [0.0, 0.0, 0.0, 0.0], "phase": "abc"}, "must be a finite number"),
+    ({"final_state": [0.0, 0.0, 0.0, 0.0], "phase": None}, "must be a finite number"),
+])
+def test_a_malformed_start_file_is_one_line(tmp_path, capsys, content, what):
+    start = tmp_path / "s.json"
+    start.write_text(json.dumps(content))
+    out = tmp_path / "o.json"
+    assert main(["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+                 "--step", "0.5", "--no-progress", "--start", str(start), "--json", str(out)]) == 2
+    err = _one_line(capsys)
+    assert "--start" in err and what in err
+    assert not out.exists()
+
+
+def test_a_negative_seed_is_one_line(capsys):
+    assert main(["tolerance", str(TABLE3), "--points", "21", "--monte-carlo", "8", "--normal",
+                 "stretch=1e-5", "--seed", "-1", "--workers", "1"]) == 2
+    assert "--seed = -1" in _one_line(capsys)
+
+
+def test_an_unreadable_data_file_is_one_line(tmp_path, capsys, monkeypatch):
+    data = tmp_path / "sweeps.csv"
+    data.write_text("sweep,direction,f_hz,acc\na,up,20,1\n")
+    real = type(data).read_text
+
+    def read_text(self, *a, **k):
+        if self == data:
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(self))
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(type(data), "read_text", read_text)
+    assert main(["compare", str(TABLE3), str(data)]) == 2
+    err = _one_line(capsys)
+    assert str(data) in err and "cannot be read (Permission denied)" in err
