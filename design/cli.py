@@ -77,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
-        parser.print_help()
+        print(f"isola-rig: error: give a command ({', '.join(COMMANDS)}); "
+              "isola-rig --help says what each does", file=sys.stderr)
         return 2
     from .commands._common import Terminated, terminate_as_interrupt
 

@@ -23,6 +23,12 @@ class InputError(ValueError):
         where = f"{source}: " if source else ""
         super().__init__(f"{where}{field} = {value!r}: {allowed}")
 
+    def __reduce__(self):
+        # raised in a worker process of a study, it crosses back pickled: rebuilt from its
+        # four fields (the default would call __init__ with the message alone and fail, and
+        # the pool would report itself broken instead of the input)
+        return type(self), (self.field, self.value, self.allowed, self.source)
+
 
 def finite_number(field: str, value: Any, *, source: str | None = None,
                   positive: bool = False, nonnegative: bool = False, unit: str = "") -> float:
@@ -59,6 +65,9 @@ class MissingInput(InputError):
         self.field, self.value, self.allowed, self.source = what, None, give, source
         where = f"{source}: " if source else ""
         ValueError.__init__(self, f"{where}{what}: {give}")
+
+    def __reduce__(self):
+        return type(self), (self.field, self.allowed, self.source)
 
 
 def did_you_mean(word: str, choices) -> str:

@@ -118,3 +118,63 @@ def test_an_unreadable_data_file_is_one_line(tmp_path, capsys, monkeypatch):
     assert main(["compare", str(TABLE3), str(data)]) == 2
     err = _one_line(capsys)
     assert str(data) in err and "cannot be read (Permission denied)" in err
+
+
+@pytest.mark.parametrize("argv, flag, what", [
+    (["params", "{rig}", "--json", "{rig}"], "--json", "is the input file of RIG"),
+    (["sweep", "{rig}", "--model", "lumped", "--from", "29", "--to", "28.5", "--step", "0.5",
+      "--no-progress", "--csv", "{rig}"], "--csv", "is the input file of RIG"),
+    (["compare", "{rig}", "{data}", "--plot", "{data}"], "--plot", "is the input file of DATA"),
+    (["frc", "{rig}", "--points", "200", "--no-floquet", "--json", "{tmp}/o.out", "--plot",
+      "{tmp}/o.out"], "--plot", "is also the file of --json"),
+])
+def test_an_output_never_overwrites_an_input_or_another_output(tmp_path, capsys, argv, flag, what):
+    rig, data = tmp_path / "rig.toml", tmp_path / "sweeps.csv"
+    rig.write_bytes(TABLE3.read_bytes())
+    data.write_text("sweep,direction,f_hz,acc\na,up,20,1\na,up,21,1.1\n")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert main([a.format(rig=rig, data=data, tmp=tmp_path) for a in argv]) == 2
+    err = _one_line(capsys)
+    assert flag in err and what in err
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before  # untouched
+
+
+@pytest.mark.parametrize("content", [None, b"\x00\x01 not json", b'{"x": 1}'])
+def test_a_checkpoint_path_that_holds_another_file_is_refused(tmp_path, capsys, content):
+    # the sweep replaces its checkpoint after every step and removes it at the end: a file
+    # that is not a sweep checkpoint (here the rig file itself, or any other) must survive
+    rig = tmp_path / "rig.toml"
+    rig.write_bytes(TABLE3.read_bytes())
+    ck = rig if content is None else tmp_path / "other.json"
+    if content is not None:
+        ck.write_bytes(content)
+    kept = ck.read_bytes()
+    assert main(["sweep", str(rig), "--model", "lumped", "--from", "29", "--to", "28.5", "--step",
+                 "0.5", "--no-progress", "--checkpoint", str(ck)]) == 2
+    assert "is not a sweep checkpoint" in _one_line(capsys)
+    assert ck.read_bytes() == kept
+
+
+def test_an_input_error_raised_in_a_worker_process_is_one_line(tmp_path, capsys):
+    # an InputError crosses back from a pool's worker pickled; it must arrive as itself, not
+    # as a broken pool
+    import pickle
+
+    from design.errors import InputError, MissingInput
+    from design.physics.mhb import BalanceNotConverged
+
+    for e in (InputError("a.b", 1.0, "must be 2", "r.toml"), MissingInput("no input", "give X"),
+              BalanceNotConverged("--harmonics", "auto", "did not converge")):
+        back = pickle.loads(pickle.dumps(e))
+        assert type(back) is type(e) and str(back) == str(e) and back.field == e.field
+    rig = tmp_path / "rig.toml"
+    rig.write_text(TABLE3.read_text().replace("damping = 1.96", "damping = 0.0", 1))
+    assert "damping = 0.0" in rig.read_text()
+    assert main(["tolerance", str(rig), "--points", "21", "--workers", "2"]) == 2
+    assert "must be positive" in _one_line(capsys)
+
+
+def test_no_command_is_one_line(capsys):
+    assert main([]) == 2
+    err = _one_line(capsys)
+    assert "give a command" in err and "propose" in err

@@ -69,18 +69,18 @@ def _stable_points(res, per_run=2, min_run=6):
 # Input
 # ----------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("H", [4, 0, -1, 2, True, 3.0, "4", "three"])
+@pytest.mark.parametrize("H", [4, 0, -1, 2, True, 3.0, "4", "three", 101, 10001])
 def test_bad_harmonics(H):
     with pytest.raises(InputError) as e:
         mhb.check_harmonics(H)
     assert e.value.field == "--harmonics"
-    assert e.value.allowed == "must be an odd positive integer or auto"
+    assert e.value.allowed == "must be an odd integer from 1 to 99 or auto"
 
 
 def test_good_harmonics():
     assert mhb.check_harmonics("auto") == "auto"
     assert mhb.check_harmonics(5) == 5 and mhb.check_harmonics("7") == 7
-    assert mhb.check_harmonics(np.int64(9)) == 9
+    assert mhb.check_harmonics(np.int64(9)) == 9 and mhb.check_harmonics(99) == 99
 
 
 def test_exact_law_needs_a_rig():

@@ -49,10 +49,34 @@ def add_outputs(parser: argparse.ArgumentParser, plot: bool = True) -> None:
         parser.add_argument("--plot", metavar="FILE.png", help="draw the result as a PNG")
 
 
+# flags that name a file the command reads (an output must never be one of them)
+INPUT_FLAGS = ("rig", "data", "jumps", "ringdown", "shaker", "base", "catalogue", "tolerances",
+               "start")
+POSITIONAL = {"rig": "RIG", "data": "DATA"}  # the inputs given without a flag
+
+
 def check_outputs(args, *names: str) -> None:
-    """Fail before any work if an output cannot be written."""
+    """Fail before any work if an output cannot be written, is one of the command's input
+    files, or is another output's file (one would overwrite the other)."""
+    inputs = {}
+    for flag in INPUT_FLAGS:
+        v = getattr(args, flag, None)
+        if isinstance(v, (str, Path)) and Path(v).is_file():
+            inputs[Path(v).resolve()] = POSITIONAL.get(flag, f"--{flag}")
+    seen = {}
     for name in names:
-        check_writable(getattr(args, name, None), f"--{name.replace('_', '-')}")
+        flag = f"--{name.replace('_', '-')}"
+        path = check_writable(getattr(args, name, None), flag)
+        if path is None:
+            continue
+        where = path.resolve()
+        if where in inputs:
+            raise InputError(flag, str(path), f"is the input file of {inputs[where]}; give a new "
+                             "file name")
+        if where in seen:
+            raise InputError(flag, str(path), f"is also the file of {seen[where]}; give each "
+                             "output its own file")
+        seen[where] = flag
 
 
 def number(flag: str, value, positive: bool = False, nonnegative: bool = False) -> float:
@@ -147,8 +171,10 @@ def balance_options(args, rig: bool) -> tuple:
         return None, "cubic"
     H = check_harmonics(h)
     mh = getattr(args, "max_harmonics", 41)
-    if not (isinstance(mh, int) and mh >= 1 and mh % 2 == 1):
-        raise InputError("--max-harmonics", mh, "must be an odd positive integer")
+    from ..physics.mhb import H_MAX
+
+    if not (isinstance(mh, int) and 1 <= mh <= H_MAX and mh % 2 == 1):
+        raise InputError("--max-harmonics", mh, f"must be an odd integer from 1 to {H_MAX}")
     if law is None:
         law = "exact" if rig else "cubic"
     if law == "exact" and not rig:

@@ -193,7 +193,8 @@ def run(args) -> int:
     from ..io import check_writable, provenance
     from ..multibody.sweep import make_simulator, sweep_inputs, sweep_rig
     from ..simulation.steady import SettleOptions
-    from ..simulation.stepped import default_checkpoint_path, inputs_key, step_frequencies
+    from ..simulation.stepped import (default_checkpoint_path, inputs_key, is_checkpoint_file,
+                                      step_frequencies)
     from ..rig import load_rig
 
     c.check_outputs(args, "json", "plot", "csv")
@@ -211,6 +212,9 @@ def run(args) -> int:
     opts = SettleOptions(tol=args.tol, max_periods=args.max_periods)
     key = inputs_key(sweep_inputs(rig, freqs, start, sim, opts, 1.5, args.ramp_periods))
     ck_path = Path(args.checkpoint) if args.checkpoint else default_checkpoint_path(args.json, key)
+    if ck_path.exists() and not is_checkpoint_file(ck_path):
+        raise InputError("--checkpoint", str(ck_path), "exists and is not a sweep checkpoint "
+                         "(the sweep would replace it, then remove it); give a new file name")
     direction = "up" if freqs[-1] >= freqs[0] else "down"
     c.echo(f"rig {rig.name}: stepped sine {freqs[0]:g} -> {freqs[-1]:g} Hz in {args.step:g} Hz steps "
            f"({freqs.size} steps, {direction}), start {args.start}"

@@ -107,6 +107,9 @@ class BalanceNotConverged(InputError):
     def __init__(self, what: str, value, detail: str):
         super().__init__(what, value, detail)
 
+    def __reduce__(self):
+        return type(self), (self.field, self.value, self.allowed)
+
 
 # ----------------------------------------------------------------------------------------
 # Force laws (dimensionless): g(w) = lin * w + g_nl(w)
@@ -354,9 +357,15 @@ def check_harmonics(harmonics):
             ok, harmonics = str(v) == harmonics.strip(), v
         except ValueError:
             ok = False
-    if not ok or harmonics < 1 or harmonics % 2 == 0:
-        raise InputError("--harmonics", harmonics, "must be an odd positive integer or auto")
+    if not ok or harmonics < 1 or harmonics % 2 == 0 or harmonics > H_MAX:
+        raise InputError("--harmonics", harmonics, f"must be an odd integer from 1 to {H_MAX} "
+                         "or auto")
     return int(harmonics)
+
+
+# the highest harmonic a balance may be asked for: the converged Table 3 curves need H = 11,
+# a rig near the lines' slack limit some tens; H = 10001 ran for minutes before giving up
+H_MAX = 99
 
 
 def harmonic_set(H: int) -> tuple[int, ...]:

@@ -29,6 +29,7 @@ in*; that is what lets it follow one branch of a multi-valued FRC and then jump.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -214,6 +215,17 @@ class Checkpoint:
             self.path.unlink()
         except FileNotFoundError:
             pass
+
+
+def is_checkpoint_file(path: str | Path) -> bool:
+    """Whether ``path`` holds a sweep checkpoint (of any inputs): a JSON object with the key,
+    steps, state and phase that :meth:`Checkpoint.save` writes. Anything else at a
+    checkpoint's path is a user's file, never to be replaced or removed."""
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and {"key", "steps", "state", "phase"} <= set(data)
 
 
 def default_checkpoint_path(json_path: str | Path | None, key: str) -> Path:
