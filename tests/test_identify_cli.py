@@ -76,6 +76,25 @@ def test_fit_writes_the_fitted_rig_json_and_plot(sweeps_csv, tmp_path, capsys):
     assert png.stat().st_size > 10000
 
 
+@pytest.mark.parametrize("params", ["stretch", "stretch,"])
+def test_fit_of_one_parameter(sweeps_csv, tmp_path, capsys, params):
+    # one fitted input: its profile refits no other (an empty set of free inputs; it was an
+    # IndexError)
+    js = tmp_path / "one.json"
+    rc, out, err = _run(["fit", TABLE3, sweeps_csv, "--params", params, "--json", js], capsys)
+    assert rc == 0, err
+    p = json.loads(js.read_text())["params"]
+    assert list(p) == ["attachment.stretch"]
+    lo, hi = p["attachment.stretch"]["ci"]
+    assert lo < p["attachment.stretch"]["value"] < hi
+    assert abs(p["attachment.stretch"]["value"] - TRUTH["attachment.stretch"]) < 0.01e-3
+
+
+def test_fit_bad_seed_is_one_line(sweeps_csv, capsys):
+    rc, _, err = _run(["fit", TABLE3, sweeps_csv, "--seed", "-1"], capsys)
+    assert rc == 2 and err.count("\n") == 1 and "--seed = -1" in err
+
+
 def test_fit_never_writes_over_its_input(sweeps_csv, tmp_path, capsys):
     rig = tmp_path / "rig.toml"
     rig.write_text((MODELS_DIR / "table3.toml").read_text())

@@ -233,6 +233,8 @@ def run(args) -> int:
     c.check_outputs(args, "json", "plot")
     inputs_files = [args.rig, args.data, args.jumps, args.ringdown, args.shaker, args.base]
     _check_out(args, inputs_files)
+    if not 0 <= args.seed < 2**63:
+        raise InputError("--seed", args.seed, "must be an integer from 0 to 2**63 - 1")
     if args.harmonics < 1 or args.harmonics % 2 == 0 or args.harmonics > 31:
         raise InputError("--harmonics", args.harmonics, "must be an odd integer from 1 to 31")
     if args.reference_c is not None and not (math.isfinite(args.reference_c) and args.reference_c > -273.15):

@@ -113,7 +113,7 @@ class Solver:
         from scipy.optimize import least_squares
 
         n = self.lb.size
-        free = np.arange(n) if free is None else np.asarray(free)
+        free = np.arange(n) if free is None else np.asarray(free, dtype=int)
         base = np.array(x0 if fixed is None else fixed, float)
 
         def full(y):
