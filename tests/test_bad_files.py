@@ -178,3 +178,20 @@ def test_no_command_is_one_line(capsys):
     assert main([]) == 2
     err = _one_line(capsys)
     assert "give a command" in err and "propose" in err
+
+
+@pytest.mark.parametrize("change, field", [
+    (("count = 2\n", "count = 1000000\n"), "patch[0].count"),
+    (("[[patch]]", "[attachment]\npairs = 1000\n\n[[patch]]"), "attachment.pairs"),
+    (("[[patch]]", "[attachment]\ngravity = 1000.0\n\n[[patch]]"), "attachment.gravity"),
+])
+def test_a_catalogue_beyond_the_rig_files_limits_is_one_line(tmp_path, capsys, change, field):
+    # a rig file allows at most 100 pairs and 100 m/s²; a catalogue's stack counts are
+    # enumerated (10^6 patches ran the machine out of memory)
+    from shared import SMALL
+
+    assert change[0] in SMALL
+    cat = tmp_path / "parts.toml"
+    cat.write_text(SMALL.replace(*change, 1))
+    assert main(["propose", "--catalogue", str(cat)]) == 2
+    assert field in _one_line(capsys)

@@ -57,7 +57,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, check_table, finite_number, positive_int, read_toml
-from ..rig import SHAKER_FIELDS, Shaker
+from ..rig import MAX_GRAVITY, MAX_PAIRS, SHAKER_FIELDS, Shaker
 from .environment import (EnvironmentBox, environment_from_dict, load_materials,
                           materials_from_dict)
 
@@ -228,8 +228,19 @@ def _name(section: str, table: dict, source: str | None) -> str:
     return v
 
 
+# a part stacked at most this many times: the search enumerates every count of every part
+# (a count of 10^6 ran a 24 GB machine out of memory)
+MAX_COUNT = 50
+
+
 def _count(section: str, table: dict, source: str | None) -> int:
-    return positive_int(f"{section}.count", table["count"], source=source) if "count" in table else 1
+    if "count" not in table:
+        return 1
+    n = positive_int(f"{section}.count", table["count"], source=source)
+    if n > MAX_COUNT:
+        raise InputError(f"{section}.count", table["count"], f"must be at most {MAX_COUNT} (how "
+                         "many of this part can be stacked)", source)
+    return n
 
 
 def _pair(section: str, value: Any, unit: str, source: str | None) -> tuple[float, float]:
@@ -319,6 +330,9 @@ def _attachment_defaults(data: dict, source: str | None) -> AttachmentDefaults:
     kw: dict[str, Any] = {}
     if "pairs" in a:
         kw["pairs"] = positive_int("attachment.pairs", a["pairs"], source=source)
+        if kw["pairs"] > MAX_PAIRS:
+            raise InputError("attachment.pairs", a["pairs"], f"must be at most {MAX_PAIRS}, as "
+                             "in a rig file (the paper's rigs have 2 and 4)", source)
         if kw["pairs"] % 2:
             raise InputError("attachment.pairs", a["pairs"],
                              "must be even: the lines come in planes of four (n = 2 per "
@@ -329,6 +343,9 @@ def _attachment_defaults(data: dict, source: str | None) -> AttachmentDefaults:
         kw["stretch_per_thickness"] = _num("attachment", a, "stretch_per_thickness", "-", source)
     if "gravity" in a:
         kw["gravity"] = _num("attachment", a, "gravity", "m/s²", source, positive=False)
+        if not 0 <= kw["gravity"] <= MAX_GRAVITY:
+            raise InputError("attachment.gravity", a["gravity"], f"must be from 0 to "
+                             f"{MAX_GRAVITY:g} m/s², as in a rig file (Earth: 9.81)", source)
     if "shaker_axis" in a:
         if a["shaker_axis"] not in ("horizontal", "vertical"):
             raise InputError("attachment.shaker_axis", a["shaker_axis"],
