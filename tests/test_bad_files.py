@@ -195,3 +195,13 @@ def test_a_catalogue_beyond_the_rig_files_limits_is_one_line(tmp_path, capsys, c
     cat.write_text(SMALL.replace(*change, 1))
     assert main(["propose", "--catalogue", str(cat)]) == 2
     assert field in _one_line(capsys)
+
+
+@pytest.mark.parametrize("extra", [["--catalogue", "nope.toml"], ["--line-material", "pvdf"],
+                                   ["--temperature", "3"]])
+def test_room_flags_on_a_run_without_the_room_are_one_line(capsys, extra):
+    # tolerance of the stretch (no --sensitivity) does not read the room: its flags would be
+    # ignored, and a missing catalogue would pass unnoticed
+    assert main(["tolerance", str(TABLE3), "--points", "21", *extra]) == 2
+    err = _one_line(capsys)
+    assert extra[0] in err and "does not use the room" in err

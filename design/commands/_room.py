@@ -41,6 +41,19 @@ def add_room_arguments(p, box: bool = True) -> None:
                        help="hours from assembly to the start of the test")
 
 
+ROOM_FLAGS = ("catalogue", "line_material", "container_material", "tube_material", *BOX_FLAGS)
+
+
+def check_room_unused(args, used_by: str) -> None:
+    """A room flag given to a run that does not read the room is an error (it would be
+    ignored, and a missing --catalogue file would pass unnoticed)."""
+    for dest in ROOM_FLAGS:
+        v = getattr(args, dest, None)
+        if v is not None:
+            raise InputError("--" + dest.replace("_", "-"), v, f"is for {used_by}; this run "
+                             "does not use the room")
+
+
 def room_from_args(args):
     """(DriftMaterials, EnvironmentBox, inputs for the provenance) from the flags."""
     from ..study.catalogue import DEFAULT_CATALOGUE, load_catalogue

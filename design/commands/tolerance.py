@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _common as c
-from ._room import add_room_arguments, room_from_args
+from ._room import add_room_arguments, check_room_unused, room_from_args
 from ..errors import InputError
 
 ROOM_PARAMS = ("environment.temperature", "environment.humidity", "environment.hours")
@@ -306,7 +306,12 @@ def run(args) -> int:
     if room_param in ENV_PARAMS and model is not None:
         raise InputError("--harmonics", args.harmonics, f"applies to the rig's inputs; the room's "
                          f"{room_param} is scanned with the single-harmonic model")
-    room = room_from_args(args) if (room_param in ENV_PARAMS or args.sensitivity) else None
+    if room_param in ENV_PARAMS or args.sensitivity:
+        room = room_from_args(args)
+    else:
+        room = None
+        check_room_unused(args, "--sensitivity or a room parameter (--param temperature|"
+                                "humidity|hours)")
     try:
         with c.terminate_as_interrupt(), open_executor(
                 workers=args.workers, dask=args.dask,
