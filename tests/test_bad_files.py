@@ -198,7 +198,7 @@ def test_a_catalogue_beyond_the_rig_files_limits_is_one_line(tmp_path, capsys, c
 
 
 @pytest.mark.parametrize("extra", [["--catalogue", "nope.toml"], ["--line-material", "pvdf"],
-                                   ["--temperature", "3"]])
+                                   ["--container-material", "glass"]])
 def test_room_flags_on_a_run_without_the_room_are_one_line(capsys, extra):
     # tolerance of the stretch (no --sensitivity) does not read the room: its flags would be
     # ignored, and a missing catalogue would pass unnoticed
