@@ -100,6 +100,20 @@ def check_table(section: str, table: Any, allowed: set[str], required: set[str],
     return table
 
 
+def read_text_file(path: str | Path, field: str) -> str:
+    """The text of an input file the user wrote (UTF-8, a byte-order mark read past, as
+    editors and spreadsheets may save it); a file that is not UTF-8 or cannot be read is
+    one InputError naming ``field``."""
+    try:
+        return Path(path).read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise InputError(field, str(path), f"is not a UTF-8 text file (byte "
+                         f"0x{exc.object[exc.start]:02x} at offset {exc.start}); save it as "
+                         "UTF-8") from None
+    except OSError as exc:
+        raise InputError(field, str(path), f"cannot be read ({exc.strerror or exc})") from None
+
+
 def read_toml(path: str | Path, field: str, missing: str = "no such file") -> tuple[dict, str]:
     """Parse a TOML input file; a missing or unparsable file is one InputError naming ``field``.
 
@@ -109,13 +123,7 @@ def read_toml(path: str | Path, field: str, missing: str = "no such file") -> tu
     src = str(path)
     if not path.is_file():
         raise InputError(field, src, missing)
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # -sig: an editor's byte-order mark
-    except UnicodeDecodeError as exc:
-        raise InputError(field, src, f"is not a UTF-8 text file (byte 0x{exc.object[exc.start]:02x} "
-                         f"at offset {exc.start}); save it as UTF-8") from None
-    except OSError as exc:
-        raise InputError(field, src, f"cannot be read ({exc.strerror or exc})") from None
+    text = read_text_file(path, field)
     try:
         return tomllib.loads(text), src
     except tomllib.TOMLDecodeError as exc:

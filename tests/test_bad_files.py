@@ -121,10 +121,10 @@ def test_an_unreadable_data_file_is_one_line(tmp_path, capsys, monkeypatch):
 
 
 @pytest.mark.parametrize("argv, flag, what", [
-    (["params", "{rig}", "--json", "{rig}"], "--json", "is the input file of RIG"),
+    (["params", "{rig}", "--json", "{rig}"], "--json", "is an input file (RIG)"),
     (["sweep", "{rig}", "--model", "lumped", "--from", "29", "--to", "28.5", "--step", "0.5",
-      "--no-progress", "--csv", "{rig}"], "--csv", "is the input file of RIG"),
-    (["compare", "{rig}", "{data}", "--plot", "{data}"], "--plot", "is the input file of DATA"),
+      "--no-progress", "--csv", "{rig}"], "--csv", "is an input file (RIG)"),
+    (["compare", "{rig}", "{data}", "--plot", "{data}"], "--plot", "is an input file (DATA)"),
     (["frc", "{rig}", "--points", "200", "--no-floquet", "--json", "{tmp}/o.out", "--plot",
       "{tmp}/o.out"], "--plot", "is also the file of --json"),
 ])

@@ -71,12 +71,18 @@ def check_outputs(args, *names: str) -> None:
             continue
         where = path.resolve()
         if where in inputs:
-            raise InputError(flag, str(path), f"is the input file of {inputs[where]}; give a new "
+            raise InputError(flag, str(path), f"is an input file ({inputs[where]}); give a new "
                              "file name")
         if where in seen:
             raise InputError(flag, str(path), f"is also the file of {seen[where]}; give each "
                              "output its own file")
         seen[where] = flag
+
+
+def check_seed(seed: int) -> None:
+    """--seed: numpy's generators take 0 .. 2**63 - 1."""
+    if not 0 <= seed < 2**63:
+        raise InputError("--seed", seed, "must be an integer from 0 to 2**63 - 1")
 
 
 def number(flag: str, value, positive: bool = False, nonnegative: bool = False) -> float:

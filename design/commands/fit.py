@@ -110,18 +110,6 @@ def _mode(args) -> str:
     return mode
 
 
-def _check_out(args, inputs) -> None:
-    if not args.out:
-        return
-    from ..io import check_writable
-
-    check_writable(args.out, "--out")
-    out = Path(args.out).resolve()
-    for q in inputs:
-        if q and out == Path(q).resolve():
-            raise InputError("--out", args.out, "is an input file; give a new file name")
-
-
 def _boxes(items) -> dict:
     out = {}
     for it in items:
@@ -230,11 +218,8 @@ def run(args) -> int:
     from ..io import provenance, save_figure
 
     mode = _mode(args)
-    c.check_outputs(args, "json", "plot")
-    inputs_files = [args.rig, args.data, args.jumps, args.ringdown, args.shaker, args.base]
-    _check_out(args, inputs_files)
-    if not 0 <= args.seed < 2**63:
-        raise InputError("--seed", args.seed, "must be an integer from 0 to 2**63 - 1")
+    c.check_outputs(args, "json", "plot", "out")  # --out: the fitted rig (or shaker) file
+    c.check_seed(args.seed)
     if args.harmonics < 1 or args.harmonics % 2 == 0 or args.harmonics > 31:
         raise InputError("--harmonics", args.harmonics, "must be an odd integer from 1 to 31")
     if args.reference_c is not None and not (math.isfinite(args.reference_c) and args.reference_c > -273.15):

@@ -220,8 +220,7 @@ def _check(args) -> None:
                          "--verify (the number of samples)")
     if args.monte_carlo is not None and args.monte_carlo < 1:
         raise InputError("--monte-carlo", args.monte_carlo, "must be a positive integer")
-    if not 0 <= args.seed < 2**63:
-        raise InputError("--seed", args.seed, "must be an integer from 0 to 2**63 - 1")
+    c.check_seed(args.seed)
 
 
 def _scan(args, rig, ex, model, room, room_param, bounds, patch, tols, root, line) -> tuple:

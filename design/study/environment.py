@@ -57,14 +57,13 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ..errors import InputError, check_table, finite_number
+from ..errors import InputError, check_table, finite_number, read_toml
 from ..rig import Rig, default_wire_length, with_changes
 
 DATA_DIR = Path(__file__).resolve().parent.parent / "data"
@@ -195,10 +194,7 @@ def load_materials(path: str | Path | None = None) -> dict[str, Material]:
     if path is None and _MATERIALS_CACHE is not None:
         return dict(_MATERIALS_CACHE)
     p = Path(DEFAULT_MATERIALS if path is None else path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8-sig"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise InputError("materials", str(p), f"cannot be read ({exc})") from None
+    data, _ = read_toml(p, "materials")
     mats = materials_from_dict(data, source=str(p))
     if path is None:
         _MATERIALS_CACHE = mats

@@ -42,7 +42,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, read_text_file
 
 G0 = 9.80665  # m/s² per g (standard gravity, exact by definition)
 
@@ -158,12 +158,7 @@ def read_table(path: str | Path, allowed: Sequence[str], *, field: str = "DATA",
     src = str(path)
     if not path.is_file():
         raise InputError(field, src, "no such file")
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # -sig: a spreadsheet's byte-order mark
-    except UnicodeDecodeError:
-        raise InputError(field, src, "is not a UTF-8 text file") from None
-    except OSError as exc:
-        raise InputError(field, src, f"cannot be read ({exc.strerror or exc})") from None
+    text = read_text_file(path, field)
     header: list[str] | None = None
     header_line = 0
     rows: list[tuple[int, list[str]]] = []
