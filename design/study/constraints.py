@@ -93,8 +93,13 @@ def attachment_stiffness(*, k, T0, l, tube_diameter, pairs: int, spacing, com_of
             r = np.stack([xs[:, j] - c, rho * e[:, 1], rho * e[:, 2]], -1)
             ee = e[:, :, None] * e[:, None, :]
             Kp = k[:, None, None] * ee + (T0 / l)[:, None, None] * (eye - ee)
-            G = np.concatenate([np.broadcast_to(eye, (n, 3, 3)), -_skew(r)], axis=2)
-            K += np.einsum("nji,njk,nkl->nil", G, Kp, G)
+            # Gᵀ Kp G with G = [I, -R], R = [r]× = -Rᵀ: blocks Kp, -Kp R, R Kp, -R Kp R
+            R = _skew(r)
+            KpR = Kp @ R
+            K[:, :3, :3] += Kp
+            K[:, :3, 3:] -= KpR
+            K[:, 3:, :3] += R @ Kp
+            K[:, 3:, 3:] -= R @ KpR
             er = np.sum(e * r, axis=1)
             sym = 0.5 * (e[:, :, None] * r[:, None, :] + r[:, :, None] * e[:, None, :])
             K[:, 3:, 3:] += T0[:, None, None] * (er[:, None, None] * eye - sym)
