@@ -4,6 +4,7 @@ the same floor, never up, and the module import graph has no cycle (docs/archite
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -71,7 +72,13 @@ def imports(path: Path) -> set[str]:
 
 
 MODULES = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
-GRAPH = {m: imports(p) for m, p in MODULES.items()}
+
+
+@functools.cache
+def graph() -> dict[str, set[str]]:
+    """Module -> the design.* modules it imports (parsed on first use, not at collection:
+    each test worker collects this file)."""
+    return {m: imports(p) for m, p in MODULES.items()}
 
 
 def test_every_module_is_on_a_floor():
@@ -81,13 +88,13 @@ def test_every_module_is_on_a_floor():
 
 @pytest.mark.parametrize("mod", sorted(MODULES))
 def test_no_upward_import(mod):
-    up = [t for t in GRAPH[mod] if t != "design" and floor(t) > floor(mod)]
+    up = [t for t in graph()[mod] if t != "design" and floor(t) > floor(mod)]
     assert not up, f"{mod} (floor {floor(mod)}) imports upward: {up}"
 
 
 def test_no_import_cycle():
     # depth-first search for a back edge among the package's modules (the facade aside)
-    graph = {m: {t for t in ts if t in GRAPH and t != "design"} for m, ts in GRAPH.items()
+    edges = {m: {t for t in ts if t in graph() and t != "design"} for m, ts in graph().items()
              if m != "design"}
     state: dict[str, int] = {}
     stack: list[str] = []
@@ -95,7 +102,7 @@ def test_no_import_cycle():
     def visit(m):
         state[m] = 1
         stack.append(m)
-        for t in sorted(graph.get(m, ())):
+        for t in sorted(edges.get(m, ())):
             if state.get(t) == 1:
                 cycle = stack[stack.index(t):] + [t]
                 raise AssertionError("import cycle: " + " -> ".join(cycle))
@@ -104,7 +111,7 @@ def test_no_import_cycle():
         stack.pop()
         state[m] = 2
 
-    for m in sorted(graph):
+    for m in sorted(edges):
         if m not in state:
             visit(m)
 
@@ -112,8 +119,8 @@ def test_no_import_cycle():
 def test_the_check_sees_function_level_and_relative_imports(tmp_path):
     # the checker itself: an import inside a function, relative, is found
     src = PACKAGE / "physics" / "response.py"
-    assert "design.physics.floquet" in GRAPH["design.physics.response"]
-    assert "design.multibody.sweep" in GRAPH["design.study.verify"]  # inside verify_rig
+    assert "design.physics.floquet" in graph()["design.physics.response"]
+    assert "design.multibody.sweep" in graph()["design.study.verify"]  # inside verify_rig
     assert src.exists()
 
 
