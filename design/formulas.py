@@ -85,6 +85,52 @@ def check_ranges(p, *, names: dict[str, str] | None = None,
     return p
 
 
+# The drive frequencies the analysis handles, as Ω = ω/ω_s: from DRIVE_SPAN[0]·min(1, Ω0) to
+# DRIVE_SPAN[1]·max(1, Ω0), two decades below and one above the two linear resonances (the
+# shaker's at Ω = 1, the attachment's near Ω0; the hardening bends the main curve up by tens
+# of percent: Table 3's upper fold is at Ω = 1.4). Far beyond, the closed-form roots of the
+# amplitude relation lose the response to rounding (Table 3 rig: from Ω ≈ 100 on, where a jump
+# measured at 5000 Hz found a "loss of stability" of a response that had no root left; a rig
+# of Ω0 = 0.01 from Ω ≈ 20; below Ω ≈ 1e-3 min(1, Ω0): measured), and a simulated drive's
+# cost grows with the frequency (steps per period). No rig's test band comes near either end.
+DRIVE_SPAN = (0.01, 10.0)
+
+
+def _round_out(x: float, up: bool) -> float:
+    """``x`` rounded to 4 significant digits, away from the range it bounds."""
+    e = math.floor(math.log10(x)) - 3
+    m = x / 10.0**e
+    m = math.ceil(m - 1e-9) if up else math.floor(m + 1e-9)
+    return m * 10.0**e
+
+
+def drive_range(Omega0: float, f_s_hz: float | None = None) -> tuple[float, float]:
+    """(lo, hi): the drive frequencies the analysis handles (:data:`DRIVE_SPAN`) as Ω, or in
+    Hz when ``f_s_hz`` (the shaker's natural frequency) is given; rounded outward to 4
+    significant digits, so that the limits printed are the limits checked."""
+    lo, hi = DRIVE_SPAN[0] * min(1.0, Omega0), DRIVE_SPAN[1] * max(1.0, Omega0)
+    if f_s_hz is not None:
+        lo, hi = lo * f_s_hz, hi * f_s_hz
+    return _round_out(lo, up=False), _round_out(hi, up=True)
+
+
+def check_drive(field: str, value, Omega0: float, f_s_hz: float | None = None,
+                source: str | None = None) -> float:
+    """``value`` (Hz with ``f_s_hz``, else Ω) as a float, or :class:`InputError` if it is not
+    a finite number within :func:`drive_range`."""
+    from .errors import finite_number
+
+    unit = "Hz" if f_s_hz is not None else "Omega = ω/ω_s"
+    v = finite_number(field, value, source=source, unit=unit, positive=True)
+    lo, hi = drive_range(Omega0, f_s_hz)
+    if not lo <= v <= hi:
+        times = f" times f_s = {f_s_hz:.4g} Hz" if f_s_hz is not None else ""
+        raise InputError(field, value, f"must lie between {lo:g} and {hi:g} ({unit}): the drive "
+                         f"frequencies the analysis handles, {DRIVE_SPAN[0]:g} min(1, Omega0) to "
+                         f"{DRIVE_SPAN[1]:g} max(1, Omega0){times} (Omega0 = {Omega0:.4g})", source)
+    return v
+
+
 RIG_ORIGIN = {"mu": "mu = m/m_s: attachment.mass, shaker.mass",
               "Omega0": "Omega0 = sqrt(k1/(mu k_s)): the lines' k1, shaker.stiffness",
               "gamma": "gamma = k3 F²/(mu k_s³): the lines' k3, shaker.force, shaker.stiffness",

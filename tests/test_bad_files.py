@@ -205,3 +205,25 @@ def test_room_flags_on_a_run_without_the_room_are_one_line(capsys, extra):
     assert main(["tolerance", str(TABLE3), "--points", "21", *extra]) == 2
     err = _one_line(capsys)
     assert extra[0] in err and "does not use the room" in err
+
+
+@pytest.mark.parametrize("argv, data, what", [
+    (["compare", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,1e308,1.1\n",
+     "line 3, column f_hz = 1e+308"),
+    (["fit", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,1e308,1.1\n",
+     "line 3, column f_hz = 1e+308"),
+    (["fit", "{rig}", "--jumps", "{data}"], "sweep,direction,f_hz\na,up,5000\n",
+     "line 2, column f_hz = 5000.0"),
+])
+def test_data_beyond_the_drive_frequencies_of_the_model_is_one_line(tmp_path, capsys, argv,
+                                                                    data, what):
+    # 1e308 Hz overflowed the amplitude relation, 5000 Hz lost its root to rounding: both
+    # ended in an IndexError. The Table 3 rig's analysis handles 0.179 ... 329.4 Hz
+    # (0.01 min(1, Omega0) ... 10 max(1, Omega0) times f_s = 32.93 Hz)
+    csv = tmp_path / "d.csv"
+    csv.write_text(data)
+    out = tmp_path / "o.json"
+    assert main([a.format(rig=TABLE3, data=csv) for a in argv] + ["--json", str(out)]) == 2
+    err = _one_line(capsys)
+    assert what in err and "must lie between 0.179 and 329.4 (Hz)" in err and str(csv) in err
+    assert not out.exists()

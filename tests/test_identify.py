@@ -354,3 +354,17 @@ def test_simulate_measurement_drives_each_step_with_its_own_force(table3):
     assert np.max(np.abs(d.acc / pred.acc - 1)) < 5e-3
     same = MeasuredData([Sweep("s", d.f_hz, d.acc)])  # the rig's F at every step instead
     assert np.max(np.abs(d.acc / StepModel(table3, same, labels="slow_flow").predict({}).acc - 1)) > 0.02
+
+
+def test_the_main_scan_is_robust_to_a_root_lost_to_rounding():
+    # far above the model's drive range (Table 3 rig at 5000 Hz, Omega = 152) the closed-form
+    # roots lose the response at some frequencies; a lost root is no loss of stability, and
+    # no jump is made of it (this ended in an IndexError in _main_jump_at)
+    from design.study.inputs import model_inputs
+    from design.study.stepmodel import make_labels, params_of
+
+    rig = paper_rig()
+    lab = make_labels("mhb", rig)
+    lab.window_hz = (4997.0, 5003.0)
+    ic, unstable = lab.boundaries(*params_of(rig, model_inputs(rig)), model_inputs(rig))
+    assert ic is not None and ic.main_jump is None and unstable is None

@@ -50,7 +50,7 @@ from ..rig import Rig
 from .inputs import model_inputs, rig_with, unit
 from .lsq import (Solver, distinct_starts, intervals, merge_solutions, parse_box,
                   resolve_params, value_of)
-from .measured import cell_number, check_label, read_table
+from .measured import cell_number, check_drive_frequencies, check_label, read_table
 from .stepmodel import Labels, make_labels, params_of, roots_at
 
 JUMP_COLUMNS = ("sweep", "direction", "f_hz", "sd_hz", "sweep_direction")
@@ -305,6 +305,8 @@ def fit_jumps(rig: Rig, data: JumpData, params: Sequence[str] | str = ("stretch"
     bx = parse_box(rig, names, box)
     lab = make_labels(labels, rig)
     f = [j.f_hz for j in data.jumps]
+    check_drive_frequencies(rig, f, [-1 if j.line is None else j.line for j in data.jumps],
+                            data.source)
     window = (max(min(f) - 3.0, 0.1), max(f) + 3.0)
     obj = _JumpObjective(rig, names, data.jumps, lab, sd, step_hz, window)
     nominal = model_inputs(rig)

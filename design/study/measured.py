@@ -326,6 +326,25 @@ def _sweep_from_rows(label: str, rows: list[dict], header: list[str], src: str) 
                  lines=np.array(lines), **opt)
 
 
+def check_drive_frequencies(rig, f_hz, lines, source: str | None) -> None:
+    """Every frequency of a data file (``f_hz``, with the file's ``lines``: -1 or None where
+    not from a file) within the drive frequencies the analysis handles for ``rig``
+    (:func:`design.formulas.drive_range`: 0.01 min(1, Ω0) to 10 max(1, Ω0) times f_s); the
+    first outside is one :class:`~design.errors.InputError` naming its line."""
+    from ..formulas import check_drive, drive_range
+    from ..physics.params import rig_params
+
+    rp = rig_params(rig)
+    lo, hi = drive_range(rp.Omega0, rp.f_s_hz)
+    f = np.asarray(f_hz, dtype=float)
+    bad = np.flatnonzero(~((f >= lo) & (f <= hi)))
+    if bad.size:
+        k = int(bad[0])
+        line = None if lines is None else int(lines[k])
+        where = f"line {line}, column f_hz" if line is not None and line >= 0 else "f_hz"
+        check_drive(where, float(f[k]), rp.Omega0, rp.f_s_hz, source)
+
+
 # ----------------------------------------------------------------------------------------
 # Writing
 # ----------------------------------------------------------------------------------------

@@ -63,7 +63,7 @@ from ..physics.response import InnerCurve, Jump, Scale, inner_curve
 from ..physics import stability
 from ..rig import Rig
 from .inputs import model_inputs
-from .measured import MeasuredData
+from .measured import MeasuredData, check_drive_frequencies
 
 UNSETTLED_WEIGHT = 0.3  # weight of a step marked settled = false (as the shaker fit)
 LABEL_POINTS = 600  # FRC grid of the inner-curve object per evaluation (special points are refined)
@@ -435,8 +435,8 @@ class MonodromyLabels(Labels):
         found = dict(zip(jobs, _crossings(sys, p, self.H, list(jobs.values()))))
         ends.update({k: v for k, v in found.items() if k != "main"})
         unstable, mj = None, None
-        if main is not None:
-            om = found.get("main", main[0])
+        om = found.get("main", main[0]) if main is not None else math.nan
+        if math.isfinite(om):
             unstable = (om, main[1])
             mj = _main_jump_at(p, scale, om, mj_kind or "neimark_sacker")
         if band is None:
@@ -468,12 +468,14 @@ class MonodromyLabels(Labels):
         a = stability.char_poly(stability.slow_flow_jacobian(Om, r, p))
         a1, _, a3, a4 = a.T
         ok = (a1 > 0) & (a3 > 0) & (a4 > 0) & (stability.hurwitz(a) > 0)
-        k = np.flatnonzero(ok[:-1] & ~ok[1:])
+        # a loss of stability between two orbits that both exist (a root lost to rounding
+        # is no instability: it gave NaN for Ω_loss at 5000 Hz on the Table 3 rig)
+        k = np.flatnonzero(ok[:-1] & ~ok[1:] & np.isfinite(r[1:]))
         if not k.size or not ok[0]:
             return None
         k = int(k[0])
         x, _, conv = stability.refine_ns(Om[k:k + 1], r[k:k + 1], Om[k + 1:k + 2], r[k + 1:k + 2], p)
-        O = float(x[0]) if bool(conv[0]) else 0.5 * (Om[k] + Om[k + 1])
+        O = float(x[0]) if bool(conv[0]) and np.isfinite(x[0]) else 0.5 * (Om[k] + Om[k + 1])
         back = np.flatnonzero(ok[k + 1:])
         end = float(Om[k + 1 + back[0]]) if back.size else math.inf
         return O, end
@@ -538,11 +540,14 @@ def _lower_and_main(p: Params, scale: Scale, Om: float):
     return float(a[0]), (float(a[-1]) if R.size == 3 else None)
 
 
-def _main_jump_at(p: Params, scale: Scale, om: float, kind: str) -> Jump:
+def _main_jump_at(p: Params, scale: Scale, om: float, kind: str) -> Jump | None:
     """The main curve's loss of stability at Ω = om, going up: from its highest root to the
-    stable root below (the lowest of three; None if single-valued there)."""
+    stable root below (the lowest of three; None if single-valued there). None when the
+    amplitude relation has no root left at om (lost to rounding): no jump to describe."""
     R = roots_at(np.array([om]), SimpleNamespace(**vars(p)))[0]
     R = R[np.isfinite(R)]
+    if not R.size:
+        return None
     a = acceleration(om, R, p, scale.omega_s, scale.x_scale)
     return Jump("up", float(om), kind, float(a[-1]), float(a[0]) if R.size == 3 else None,
                 scale.hz(om))
@@ -737,6 +742,7 @@ class StepModel:
                  materials=None, unsettled_weight: float = UNSETTLED_WEIGHT):
         self.rig, self.data = rig, data
         self.points = points_of(data, unsettled_weight)
+        check_drive_frequencies(rig, self.points.f_hz, self.points.line, data.source)
         self.labels = make_labels(labels, rig)
         self.labels.window_hz = (max(float(self.points.f_hz.min()) - 2.0, 0.1),
                                  float(self.points.f_hz.max()) + 2.0)
