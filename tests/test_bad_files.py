@@ -208,17 +208,17 @@ def test_room_flags_on_a_run_without_the_room_are_one_line(capsys, extra):
 
 
 @pytest.mark.parametrize("argv, data, what", [
-    (["compare", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,1e308,1.1\n",
-     "line 3, column f_hz = 1e+308"),
-    (["fit", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,1e308,1.1\n",
-     "line 3, column f_hz = 1e+308"),
+    (["compare", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,5000,1.1\n",
+     "line 3, column f_hz = 5000.0"),
+    (["fit", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,5000,1.1\n",
+     "line 3, column f_hz = 5000.0"),
     (["fit", "{rig}", "--jumps", "{data}"], "sweep,direction,f_hz\na,up,5000\n",
      "line 2, column f_hz = 5000.0"),
 ])
 def test_data_beyond_the_drive_frequencies_of_the_model_is_one_line(tmp_path, capsys, argv,
                                                                     data, what):
-    # 1e308 Hz overflowed the amplitude relation, 5000 Hz lost its root to rounding: both
-    # ended in an IndexError. The Table 3 rig's analysis handles 0.179 ... 329.4 Hz
+    # at 5000 Hz the amplitude relation lost its root to rounding (an IndexError; so did
+    # 1e308 Hz, now refused when read). The Table 3 rig's analysis handles 0.179 ... 329.4 Hz
     # (0.01 min(1, Omega0) ... 10 max(1, Omega0) times f_s = 32.93 Hz)
     csv = tmp_path / "d.csv"
     csv.write_text(data)
@@ -227,3 +227,16 @@ def test_data_beyond_the_drive_frequencies_of_the_model_is_one_line(tmp_path, ca
     err = _one_line(capsys)
     assert what in err and "must lie between 0.179 and 329.4 (Hz)" in err and str(csv) in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["fit", "--shaker", "{data}"], ["compare", "{rig}", "{data}"]])
+def test_a_frequency_no_shaker_drives_is_one_line_when_read(tmp_path, capsys, argv):
+    # the bare-shaker fit has no rig to bound the frequencies: 1e308 Hz made |X|/F = acc/ω²
+    # underflow to 0 and its half-power start took the log of it (math domain error)
+    csv = tmp_path / "d.csv"
+    csv.write_text("sweep,f_hz,acc,force_n\n" + "".join(f"a,{f},{a},1\n" for f, a in
+                                                       ((20, 1), (25, 1.5), (30, 2), (35, 2.5),
+                                                        (40, 3), ("1e308", 1.1))))
+    assert main([a.format(rig=TABLE3, data=csv) for a in argv]) == 2
+    err = _one_line(capsys)
+    assert "line 7, column f_hz = '1e308': must lie between 0.001 and 100000 Hz" in err

@@ -50,7 +50,7 @@ from ..rig import Rig
 from .inputs import model_inputs, rig_with, unit
 from .lsq import (Solver, distinct_starts, intervals, merge_solutions, parse_box,
                   resolve_params, value_of)
-from .measured import cell_number, check_drive_frequencies, check_label, read_table
+from .measured import cell_frequency, cell_number, check_drive_frequencies, check_label, read_table
 from .stepmodel import Labels, make_labels, params_of, roots_at
 
 JUMP_COLUMNS = ("sweep", "direction", "f_hz", "sd_hz", "sweep_direction")
@@ -108,7 +108,7 @@ def read_jumps(path: str | Path) -> JumpData:
         if not d["sweep"]:
             raise InputError(f"line {lineno}, column sweep", "", "missing sweep label", src)
         j = MeasuredJump(sweep=d["sweep"], direction=_updown(d["direction"], lineno, "direction", src),
-                         f_hz=cell_number(d["f_hz"], lineno, "f_hz", src, "Hz", positive=True),
+                         f_hz=cell_frequency(d["f_hz"], lineno, "f_hz", src),
                          line=lineno)
         if d.get("sd_hz", ""):  # the optional columns may be left empty in a row
             j.sd_hz = cell_number(d["sd_hz"], lineno, "sd_hz", src, "Hz", positive=True)

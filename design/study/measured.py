@@ -8,7 +8,8 @@ The format (``docs/measured-data.md``): a CSV file with a header line; lines sta
     a label per stepped sine; the rows of one sweep are contiguous and in the order
     measured, so the sweep's direction ("up" or "down") follows from its frequencies.
 ``f_hz`` (required)
-    the drive frequency of the step, Hz, > 0; within one sweep strictly monotonic.
+    the drive frequency of the step, Hz, within :data:`F_HZ_RANGE` (0.001-1e5); within one
+    sweep strictly monotonic.
 ``acc`` or ``acc_g`` (exactly one required)
     the amplitude of the first harmonic of the suspended mass's acceleration, m/s² (or in
     g, converted with g = 9.80665 m/s²), > 0. (For a bare-shaker test the head's.)
@@ -219,6 +220,24 @@ def cell_number(text: str, lineno: int, col: str, src: str, unit: str, *,
     return v
 
 
+# Drive frequencies a data file may hold, Hz: a stepped sine on a shaker. Beyond these (a
+# period of 17 minutes; 100 kHz, ultrasound, above any electrodynamic shaker) a number is a
+# typing or unit slip, and the bare-shaker fit's |X|/F = acc/ω² under- or overflows
+# (1e308 Hz ended in a math domain error). Against a rig the analysis's own drive range
+# applies besides (:func:`check_drive_frequencies`).
+F_HZ_RANGE = (1e-3, 1e5)
+
+
+def cell_frequency(text: str, lineno: int, col: str, src: str) -> float:
+    """A drive frequency from a cell (Hz, within :data:`F_HZ_RANGE`)."""
+    f = cell_number(text, lineno, col, src, "Hz", positive=True)
+    lo, hi = F_HZ_RANGE
+    if not lo <= f <= hi:
+        raise InputError(f"line {lineno}, column {col}", text, f"must lie between {lo:g} and "
+                         f"{hi:g} Hz (a stepped sine on a shaker)", src)
+    return f
+
+
 def _cell_bool(text: str, lineno: int, col: str, src: str) -> bool:
     t = text.lower()
     if t in _TRUE:
@@ -240,7 +259,7 @@ def _parse_row(lineno: int, cells: list[str], header: list[str], acc_col: str,
     if not label:
         raise InputError(f"line {lineno}, column sweep", label, "missing sweep label", src)
     out: dict[str, Any] = {"label": label, "line": lineno,
-                           "f_hz": cell_number(d["f_hz"], lineno, "f_hz", src, "Hz", positive=True)}
+                           "f_hz": cell_frequency(d["f_hz"], lineno, "f_hz", src)}
     unit = "m/s²" if acc_col == "acc" else "g"
     a = cell_number(d[acc_col], lineno, acc_col, src, unit, positive=True, what=_AMP)
     out["acc"] = a if acc_col == "acc" else a * G0
@@ -624,5 +643,5 @@ def simulate_measurement(rig, sweeps, *, model: str = "lumped", noise: float = 0
 
 
 __all__ = ["G0", "Sweep", "MeasuredData", "read_sweeps", "write_sweeps", "sweep_rows",
-           "sweep_from_result", "simulate_measurement", "check_label", "read_table", "cell_number",
+           "sweep_from_result", "simulate_measurement", "check_label", "read_table", "cell_number", "cell_frequency",
            "wrap_degrees"]
