@@ -179,9 +179,10 @@ MAX_PAIRS = 100  # n: the paper's rigs have 2 and 4
 MAX_GRAVITY = 100.0  # m/s², about 10 g
 
 
-def _number(field: str, value: Any, source: str | None, unit: str, *, positive: bool = False,
+def si_number(field: str, value: Any, source: str | None, unit: str, *, positive: bool = False,
             nonnegative: bool = False) -> float:
-    """A finite number (:func:`finite_number`) of physical magnitude (:data:`SI_MAGNITUDE`)."""
+    """A finite number (:func:`finite_number`) of physical magnitude (:data:`SI_MAGNITUDE`):
+    every number of a rig file, and of a shaker file (:mod:`design.study.catalogue`)."""
     v = finite_number(field, value, source=source, unit=unit, positive=positive,
                       nonnegative=nonnegative)
     lo, hi = SI_MAGNITUDE
@@ -195,7 +196,7 @@ def _numbers(section: str, table: dict, units: dict[str, str], source: str | Non
     out = {}
     for key, unit in units.items():
         if key in table:
-            out[key] = _number(f"{section}.{key}", table[key], source, unit,
+            out[key] = si_number(f"{section}.{key}", table[key], source, unit,
                                positive=key not in _ZERO_OK, nonnegative=True)
     return out
 
@@ -263,7 +264,7 @@ def _attachment(at: Any, source: str | None) -> Attachment:
         nums = _numbers("attachment", at, _WRAPPED_KEYS, source)
         wl = None
         if "wire_length" in at:
-            wl = _number("attachment.wire_length", at["wire_length"], source, "m", positive=True)
+            wl = si_number("attachment.wire_length", at["wire_length"], source, "m", positive=True)
         pairs = _pairs(at["pairs"], source)
         if not nums["line_modulus"] > 0:
             raise InputError("attachment.line_modulus", at["line_modulus"], "must be positive (Pa)", source)
@@ -284,7 +285,7 @@ def _attachment(at: Any, source: str | None) -> Attachment:
                              "line gives no hardening attachment)", source)
         dm = None
         if "tube_diameter" in at:
-            dm = _number("attachment.tube_diameter", at["tube_diameter"], source, "m",
+            dm = si_number("attachment.tube_diameter", at["tube_diameter"], source, "m",
                          positive=True)
         attachment = Attachment(form="direct", pairs=pairs, tube_diameter=dm, **nums)
 
@@ -298,19 +299,19 @@ def _geometry(g: Any, attachment: Attachment, source: str | None) -> Geometry:
     g = _check_keys("geometry", g, _GEOMETRY_KEYS, set(), source)
     kw: dict[str, Any] = {}
     if "tube_length" in g:
-        kw["tube_length"] = _number("geometry.tube_length", g["tube_length"], source, "m",
+        kw["tube_length"] = si_number("geometry.tube_length", g["tube_length"], source, "m",
                                     positive=True)
     if "com_offset" in g:
-        kw["com_offset"] = _number("geometry.com_offset", g["com_offset"], source, "m")
+        kw["com_offset"] = si_number("geometry.com_offset", g["com_offset"], source, "m")
     if "plane_spacing" in g:
-        kw["plane_spacing"] = _number("geometry.plane_spacing", g["plane_spacing"], source,
+        kw["plane_spacing"] = si_number("geometry.plane_spacing", g["plane_spacing"], source,
                                       "m", nonnegative=True)
         if attachment.pairs >= 4 and not kw["plane_spacing"] > 0:
             raise InputError("geometry.plane_spacing", g["plane_spacing"],
                              f"must be positive for pairs = {attachment.pairs} (two planes of "
                              "lines; at zero spacing they give no tilt stiffness)", source)
     if "gravity" in g:
-        kw["gravity"] = _number("geometry.gravity", g["gravity"], source, "m/s²",
+        kw["gravity"] = si_number("geometry.gravity", g["gravity"], source, "m/s²",
                                 nonnegative=True)
         if kw["gravity"] > MAX_GRAVITY:
             raise InputError("geometry.gravity", g["gravity"],
@@ -455,4 +456,5 @@ def paper_rig(which: str = "table3") -> Rig:
 __all__ = ["Shaker", "Attachment", "Geometry", "Rig", "load_rig", "rig_from_dict", "rig_to_toml",
            "wrapped_attachment", "wrapped_lines", "default_wire_length", "with_changes",
            "paper_rig", "paper_rig_path", "MODELS_DIR", "replace", "SHAKER_FIELDS",
-           "WRAPPED_FIELDS", "DIRECT_FIELDS", "GEOMETRY_FIELDS", "display_unit"]
+           "WRAPPED_FIELDS", "DIRECT_FIELDS", "GEOMETRY_FIELDS", "display_unit", "si_number",
+           "SI_MAGNITUDE"]

@@ -240,3 +240,22 @@ def test_a_frequency_no_shaker_drives_is_one_line_when_read(tmp_path, capsys, ar
     assert main([a.format(rig=TABLE3, data=csv) for a in argv]) == 2
     err = _one_line(capsys)
     assert "line 7, column f_hz = '1e308': must lie between 0.001 and 100000 Hz" in err
+
+
+@pytest.mark.parametrize("change, field", [
+    (("force = 1.8 ", "force = 1e-300 "), "shaker.force"),
+    (("stroke = 6.5e-3 ", "stroke = 1e300 "), "rating.stroke"),
+])
+def test_a_shaker_file_is_checked_as_a_rig_files_shaker(tmp_path, capsys, change, field):
+    # a force of 1e-300 N passed the shaker file (positive, finite) and reached the search as
+    # gamma = 0, where math.log(gamma) failed (math domain error); a rig file's [shaker]
+    # refuses it: SI inputs have magnitudes 1e-15 ... 1e15
+    from design.study.catalogue import DEFAULT_SHAKER
+
+    text = DEFAULT_SHAKER.read_text()
+    assert change[0] in text
+    sh = tmp_path / "shaker.toml"
+    sh.write_text(text.replace(*change, 1))
+    assert main(["propose", "--shaker", str(sh)]) == 2
+    err = _one_line(capsys)
+    assert f"{field} = " in err and "the magnitude of a rig's SI inputs lies between 1e-15" in err

@@ -57,7 +57,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError, check_table, finite_number, positive_int, read_toml
-from ..rig import MAX_GRAVITY, MAX_PAIRS, SHAKER_FIELDS, Shaker
+from ..rig import MAX_GRAVITY, MAX_PAIRS, SHAKER_FIELDS, Shaker, si_number
 from .environment import (EnvironmentBox, environment_from_dict, load_materials,
                           materials_from_dict)
 
@@ -296,14 +296,17 @@ def shaker_from_dict(data: dict, *, name: str = "shaker", source: str | None = N
     _table("shaker file", data, {"name", "shaker", "rating"}, {"shaker"}, source)
     keys = SHAKER_FIELDS
     sh = _table("shaker", data["shaker"], set(keys), set(keys), source)
-    vals = {k: _num("shaker", sh, k, u, source, positive=(k != "damping")) for k, u in keys.items()}
+    # the numbers of a rig file's [shaker], checked as there (SI magnitude 1e-15 ... 1e15: a
+    # force of 1e-300 N reached the search as gamma = 0 and took its log)
+    vals = {k: si_number(f"shaker.{k}", sh[k], source, u, positive=(k != "damping"),
+                         nonnegative=True) for k, u in keys.items()}
     rated = stroke = None
     if "rating" in data:
         r = _table("rating", data["rating"], {"force", "stroke"}, set(), source)
         if "force" in r:
-            rated = _num("rating", r, "force", "N", source)
+            rated = si_number("rating.force", r["force"], source, "N", positive=True)
         if "stroke" in r:
-            stroke = _num("rating", r, "stroke", "m", source)
+            stroke = si_number("rating.stroke", r["stroke"], source, "m", positive=True)
     if rated is not None and vals["force"] > rated:
         raise InputError("shaker.force", vals["force"],
                          f"must not exceed the rated force rating.force = {rated!r} N", source)
