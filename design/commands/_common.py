@@ -22,7 +22,8 @@ def add_dimensionless(parser: argparse.ArgumentParser, gamma: bool = True) -> No
     g.add_argument("--mu", type=float, help="mass ratio m/m_s (-)")
     g.add_argument("--Omega0", type=float, help="frequency ratio sqrt(k1/(mu k_s)) (-)")
     if gamma:
-        g.add_argument("--gamma", type=float, help="nonlinearity k3 F²/(mu k_s³) (-)")
+        g.add_argument("--gamma", type=float,
+                       help="nonlinearity k3 F²/(mu k_s³) (-): 0 (linear) or 1e-12 to 1e30")
     g.add_argument("--zeta-s", dest="zeta_s", type=float, help="shaker damping ratio (-)")
     g.add_argument("--zeta", type=float, help="attachment damping ratio c1/(2 m ω_s) (-)")
 

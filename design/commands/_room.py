@@ -7,8 +7,6 @@ is checked as the catalogue's key would be (one line, exit 2, before any work).
 
 from __future__ import annotations
 
-import math
-
 from ..errors import InputError
 from . import _common as c
 
@@ -36,9 +34,10 @@ def add_room_arguments(p, box: bool = True) -> None:
                        help="± %%RH about the humidity at assembly")
         g.add_argument("--assembly-humidity", dest="assembly_humidity", type=float,
                        metavar="PCT", help="%%RH at assembly (0-100)")
-        g.add_argument("--duration", type=float, metavar="H", help="hours of the test")
+        g.add_argument("--duration", type=float, metavar="H",
+                       help="hours of the test (the test ends by 1000 h after assembly)")
         g.add_argument("--settle", type=float, metavar="H",
-                       help="hours from assembly to the start of the test")
+                       help="hours from assembly to the start of the test (0-1000)")
 
 
 ROOM_FLAGS = ("catalogue", "line_material", "container_material", "tube_material", *BOX_FLAGS)
@@ -57,24 +56,15 @@ def check_room_unused(args, used_by: str) -> None:
 def room_from_args(args):
     """(DriftMaterials, EnvironmentBox, inputs for the provenance) from the flags."""
     from ..study.catalogue import DEFAULT_CATALOGUE, load_catalogue
-    from ..study.environment import drift_materials, environment_from_dict
+    from ..study.environment import box_value, drift_materials, environment_from_dict
 
     cat = load_catalogue(getattr(args, "catalogue", None))
     table = cat.environment.to_json()
-    for flag, (key, unit) in BOX_FLAGS.items():
+    for flag, (key, _) in BOX_FLAGS.items():
         v = getattr(args, flag, None)
         if v is None:
             continue
-        name = "--" + flag.replace("_", "-")
-        if not math.isfinite(v):
-            raise InputError(name, v, f"must be a finite number ({unit})")
-        if v < 0:
-            raise InputError(name, v, f"must be zero or positive ({unit}"
-                             + ("; a half-width about the state at assembly)" if key in
-                                ("temperature", "humidity") else ")"))
-        if key == "assembly_humidity" and v > 100:
-            raise InputError(name, v, "must be a relative humidity within 0-100 %RH")
-        table[key] = v
+        table[key] = box_value("--" + flag.replace("_", "-"), key, v)
     for role in ("line", "container", "tube"):
         v = getattr(args, f"{role}_material", None)
         if v is not None:

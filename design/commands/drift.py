@@ -9,6 +9,7 @@ import numpy as np
 from . import _common as c
 from ._room import add_room_arguments, room_from_args
 from ..errors import InputError
+from ..study.environment import MAX_HOURS
 
 HELP = "the isola's band and jumps (Hz) against room temperature, humidity and time since assembly"
 DESCRIPTION = HELP + """
@@ -81,7 +82,7 @@ def _shift(rig, materials, box, t: float) -> float | None:
     return max(abs(b[0] - a[0]), abs(b[1] - a[1]))
 
 
-WAIT_MAX_H = 1000.0
+WAIT_MAX_H = MAX_HOURS  # the box's own horizon (design.study.environment)
 
 
 def wait_time(rig, materials, box, step: float, at_settle: float | None) -> float | None:

@@ -45,12 +45,16 @@ examples:
 def add_arguments(p):
     c.add_rig(p, optional=True)
     p.add_argument("--fmin", type=float, help="lowest frequency, Hz (rig input; default 0.5 f_s)")
-    p.add_argument("--fmax", type=float, help="highest frequency, Hz (rig input; default 1.4 f_s)")
+    p.add_argument("--fmax", type=float,
+                   help="highest frequency, Hz (rig input; default 1.4 f_s). Both within the "
+                        "drive frequencies the analysis handles: 0.01 min(1, Omega0) to "
+                        "10 max(1, Omega0) times f_s")
     c.add_dimensionless(p)
     p.add_argument("--Omega-min", dest="omega_min", type=float, default=0.2,
                    help="lowest Ω for dimensionless input (default 0.2)")
     p.add_argument("--Omega-max", dest="omega_max", type=float, default=1.8,
-                   help="highest Ω for dimensionless input (default 1.8)")
+                   help="highest Ω for dimensionless input (default 1.8); both within "
+                        "0.01 min(1, Omega0) to 10 max(1, Omega0)")
     p.add_argument("--points", type=int, default=2000, help="frequencies in the grid (default 2000)")
     p.add_argument("--no-floquet", dest="floquet", action="store_false",
                    help="slow-flow stability only (skip the Floquet refinement)")
@@ -60,6 +64,7 @@ def add_arguments(p):
 
 def _inputs(args):
     """(p, rp or None, grid in Ω, rig or None, inputs for the provenance) from the arguments."""
+    from ..formulas import check_drive
     from ..physics.params import params_from_cli, rig_params
     from ..rig import load_rig
 
@@ -75,6 +80,8 @@ def _inputs(args):
         fmin = args.fmin if args.fmin is not None else 0.5 * rp.f_s_hz
         fmax = args.fmax if args.fmax is not None else 1.4 * rp.f_s_hz
         fmin, fmax = c.frequency_range("--fmin", fmin, "--fmax", fmax)
+        for flag, f in (("--fmin", fmin), ("--fmax", fmax)):
+            check_drive(flag, f, rp.Omega0, rp.f_s_hz)
         grid = np.linspace(fmin, fmax, args.points) / rp.f_s_hz
         return rp.dimensionless, rp, grid, rig, c.rig_inputs(args.rig, rig)
     if args.fmin is not None or args.fmax is not None:
@@ -83,6 +90,8 @@ def _inputs(args):
     c.require_dimensionless(args)
     p = params_from_cli(*dims)
     lo, hi = c.frequency_range("--Omega-min", args.omega_min, "--Omega-max", args.omega_max, unit="-")
+    for flag, O in (("--Omega-min", lo), ("--Omega-max", hi)):
+        check_drive(flag, O, p.Omega0)
     return p, None, np.linspace(lo, hi, args.points), None, {"params": p}
 
 

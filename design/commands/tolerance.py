@@ -76,13 +76,14 @@ def add_arguments(p):
     p.add_argument("--param", metavar="NAME",
                    help="input to vary (default stretch; e.g. line_diameter, attachment.mass, force)")
     p.add_argument("--patch", metavar="MM", type=float, default=0.05,
-                   help="patch thickness in mm, for the stretch's margins (default 0.05)")
+                   help="patch thickness in mm, for the stretch's margins (0.001-10; default 0.05)")
     p.add_argument("--span", type=float, default=4.0,
                    help="first scan from value/SPAN to value*SPAN, extended while the isola "
-                        "lasts (default 4)")
+                        "lasts, up to value/1000 .. value*1000 (1 < SPAN <= 1000; default 4)")
     p.add_argument("--range", nargs=2, type=float, metavar=("LO", "HI"),
                    help="scan range instead of --span, SI units of the input")
-    p.add_argument("--points", type=int, default=121, help="scan points (default 121)")
+    p.add_argument("--points", type=int, default=121,
+                   help="scan points (5-10000; default 121)")
     p.add_argument("--sensitivity", action="store_true",
                    help="also print and store local sensitivities to every input")
     c.add_balance(p)
@@ -210,7 +211,12 @@ def _monte_carlo(args, rig, tols, ex, root, line):
     return mc
 
 
-def _check(args) -> None:
+def _check(args, patch: float) -> None:
+    from ..study.tolerance import check_patch, check_scan_points, check_span
+
+    check_span(args.span)
+    check_patch(patch)
+    check_scan_points(args.points)
     if args.chunk_size is not None and args.chunk_size < 1:
         raise InputError("--chunk-size", args.chunk_size, "must be a positive integer")
     if args.workers is not None and args.workers < 1:
@@ -292,7 +298,7 @@ def run(args) -> int:
     H, law = c.balance_options(args, rig=True)
     model = None if H is None else MarginModel(H, law, args.max_harmonics)
     patch = c.number("--patch", args.patch, positive=True) * 1e-3
-    _check(args)
+    _check(args, patch)
     rig = load_rig(args.rig)
     tols = root = None
     owned = False

@@ -240,15 +240,41 @@ _ENV_UNITS = {"temperature": "K", "humidity": "%RH", "assembly_humidity": "%RH",
 _ENV_MATERIALS = ("line_material", "container_material", "tube_material")
 
 
+# Times of the box (h since assembly) end at MAX_HOURS, six weeks: the horizon over which the
+# tools use the lines' relaxation law (drift's earliest start and the hours scan end there);
+# the law is linear in log t from short-time data, and years of it are not data.
+MAX_HOURS = 1000.0
+MAX_TEMPERATURE = 30.0  # K, the half-width of the box: the material data hold near room temperature
+
+
+def box_value(field: str, key: str, value: Any, source: str | None = None) -> float:
+    """One number of the environment box, an ``[environment]`` key or the flag that overrides
+    it (named ``field``), checked: finite, zero or positive (``reference`` positive),
+    ``temperature`` at most :data:`MAX_TEMPERATURE`, ``assembly_humidity`` within 0-100 %RH,
+    the hours at most :data:`MAX_HOURS`."""
+    unit = _ENV_UNITS[key]
+    v = finite_number(field, value, source=source, unit=unit, nonnegative=True,
+                      positive=(key == "reference"))
+    if key == "temperature" and v > MAX_TEMPERATURE:
+        raise InputError(field, value, f"must be at most {MAX_TEMPERATURE:g} K (a half-width about "
+                         "the temperature at assembly; the material data hold near room "
+                         "temperature)", source)
+    if key == "assembly_humidity" and v > 100:
+        raise InputError(field, value, "must be a relative humidity within 0-100 %RH", source)
+    if unit == "h" and v > MAX_HOURS:
+        raise InputError(field, value, f"must be at most {MAX_HOURS:g} h (six weeks: the horizon "
+                         "of the lines' relaxation law here)", source)
+    return v
+
+
 def environment_from_dict(table: Any, *, materials: Mapping[str, Material] | None = None,
                           source: str | None = None) -> EnvironmentBox:
     """Validate an ``[environment]`` table (missing keys take the defaults)."""
     check_table("environment", table, {*_ENV_UNITS, *_ENV_MATERIALS}, set(), source)
     kw: dict[str, Any] = {}
-    for key, unit in _ENV_UNITS.items():
+    for key in _ENV_UNITS:
         if key in table:
-            kw[key] = finite_number(f"environment.{key}", table[key], source=source, unit=unit,
-                                    nonnegative=True, positive=(key == "reference"))
+            kw[key] = box_value(f"environment.{key}", key, table[key], source)
     for key in _ENV_MATERIALS:
         if key in table:
             v = table[key]
@@ -257,13 +283,11 @@ def environment_from_dict(table: Any, *, materials: Mapping[str, Material] | Non
                 raise InputError(f"environment.{key}", v, f"must name a material ({known})", source)
             kw[key] = v
     box = EnvironmentBox(**kw)
-    if box.temperature > 30:
-        raise InputError("environment.temperature", box.temperature,
-                         "must be at most 30 K (a half-width about the temperature at assembly; "
-                         "the material data hold near room temperature)", source)
-    if not 0 <= box.assembly_humidity <= 100:
-        raise InputError("environment.assembly_humidity", box.assembly_humidity,
-                         "must be a relative humidity within 0-100 %RH", source)
+    if box.hours[1] > MAX_HOURS:
+        raise InputError("environment.duration", box.duration,
+                         f"ends the test at settle + duration = {box.hours[1]:g} h after assembly; "
+                         f"it must end by {MAX_HOURS:g} h (the horizon of the relaxation law here)",
+                         source)
     lo, hi = box.assembly_humidity - box.humidity, box.assembly_humidity + box.humidity
     if lo < 0 or hi > 100:
         raise InputError("environment.humidity", box.humidity,
@@ -623,7 +647,7 @@ def environment_interval(rig: Rig, param: str, materials: DriftMaterials,
     ``environment.<name>``. An end of the scan inside the isola is reported open.
     """
     from .executors import map_chunks
-    from .tolerance import existence_intervals, scan_grid
+    from .tolerance import check_scan_points, existence_intervals, scan_grid
 
     if param not in ENV_PARAMS:
         raise InputError("--param", param, f"must be one of {', '.join(ENV_PARAMS)} for the "
@@ -642,8 +666,7 @@ def environment_interval(rig: Rig, param: str, materials: DriftMaterials,
                          f"the present value {x0!r}")
     if param == "hours" and lo <= 0:
         raise InputError("--range", list(bounds), "hours must be positive")
-    if not isinstance(points, int) or points < 5:
-        raise InputError("--points", points, "must be an integer of at least 5")
+    check_scan_points(points)
     grid = scan_grid(x0, lo, hi, points)
     scan = map_chunks(_evaluate_many, list(grid), rig, materials, box, param, base,
                       executor=executor, chunk_size=chunk_size)

@@ -36,6 +36,13 @@ from .executors import map_chunks
 from .inputs import model_inputs, resolve_input, rig_with, short_name, unit
 
 DEFAULT_PATCH = 0.05e-3  # m: a thin plastic patch (Section 4 sets Δ with patches of known thickness)
+# a patch is a shim from a film of 1 µm to a plate of 10 mm (the stretch itself stays below
+# 10 % of the wire, a few mm to cm); the margins are counted in patches of this thickness
+PATCH_RANGE = (1e-6, 10e-3)  # m
+MAX_SPAN = 1000.0  # the scan's widest reach: value/1000 .. value*1000
+# grid points of a scan: 2001 took 25 s on one core (Table 3 rig, its extension included),
+# so the cap is about 2 minutes; the ends are refined to 1e-9 whatever the grid
+MAX_SCAN_POINTS = 10000
 
 
 def default_param(rig: Rig) -> str:
@@ -315,11 +322,36 @@ def existence_intervals(grid, margins, f_margin, xtol: float):
     return intervals, opens
 
 
-def _scan_range(rig: Rig, canonical: str, x0: float, span: float, bounds) -> tuple[float, float]:
-    """The first scan's range: value/span .. value·span, or the given bounds (checked)."""
+def check_scan_points(points) -> int:
+    """--points of a scan: an integer from 5 to :data:`MAX_SCAN_POINTS`."""
+    if isinstance(points, bool) or not isinstance(points, int) or not 5 <= points <= MAX_SCAN_POINTS:
+        raise InputError("--points", points, f"must be an integer from 5 to {MAX_SCAN_POINTS}")
+    return points
+
+
+def check_span(span: float, max_span: float = MAX_SPAN) -> float:
+    """--span: greater than 1 and at most ``max_span``, the limit the scan extends to."""
+    if not (span > 1 and span <= max_span):
+        raise InputError("--span", span, f"must be a number greater than 1 and at most "
+                         f"{max_span:g} (the scan extends to value/{max_span:g} .. "
+                         f"value*{max_span:g} while the isola lasts)")
+    return float(span)
+
+
+def check_patch(patch: float | None) -> None:
+    """--patch (given in mm, here in m): within :data:`PATCH_RANGE` (None: no patches)."""
+    lo, hi = PATCH_RANGE
+    if patch is not None and not (math.isfinite(patch) and lo <= patch <= hi):
+        raise InputError("--patch", patch * 1e3, f"must lie between {lo * 1e3:g} and {hi * 1e3:g} "
+                         "mm (a patch from a film to a plate)")
+
+
+def _scan_range(rig: Rig, canonical: str, x0: float, span: float, bounds,
+                max_span: float = MAX_SPAN) -> tuple[float, float]:
+    """The first scan's range: value/span .. value·span (1 < span <= ``max_span``, the limit
+    the scan extends to), or the given bounds (checked)."""
     if bounds is None:
-        if not span > 1 or not math.isfinite(span):
-            raise InputError("--span", span, "must be a finite number greater than 1")
+        check_span(span, max_span)
         if x0 == 0:
             raise InputError("--range", None, f"is required: {short_name(rig, canonical)} is zero, "
                              "so a range relative to it is empty")
@@ -367,7 +399,7 @@ def _extend_scan(grid, scan, x0: float, span: float, max_span: float, step: floa
 
 def tolerance_interval(rig: Rig, param: str | None = None, *, span: float = 4.0,
                        bounds: tuple[float, float] | None = None, points: int = 121,
-                       extend: bool = True, max_span: float = 1000.0, xtol_rel: float = 1e-9,
+                       extend: bool = True, max_span: float = MAX_SPAN, xtol_rel: float = 1e-9,
                        patch: float | None = DEFAULT_PATCH, executor=None,
                        chunk_size: int = 8, model: MarginModel | None = None) -> ToleranceResult:
     """Where the inner detached curve exists as one input varies, the others fixed.
@@ -402,9 +434,9 @@ def tolerance_interval(rig: Rig, param: str | None = None, *, span: float = 4.0,
     """
     canonical = resolve_input(rig, param) if param else default_param(rig)
     x0 = model_inputs(rig)[canonical]
-    lo, hi = _scan_range(rig, canonical, x0, span, bounds)
-    if not isinstance(points, int) or points < 5:
-        raise InputError("--points", points, "must be an integer of at least 5")
+    lo, hi = _scan_range(rig, canonical, x0, span, bounds, max_span)
+    check_scan_points(points)
+    check_patch(patch)
     grid = scan_grid(x0, lo, hi, points)
 
     conv = model if (model is not None and model.converged) else None
