@@ -295,3 +295,34 @@ def test_a_rig_whose_gamma_is_below_what_the_analysis_resolves_is_one_line(tmp_p
     err = _one_line(capsys)
     assert "gamma = 4.6" in err and "must be 0 (a linear attachment) or lie between 1e-12" in err
     assert "shaker.force" in err
+
+
+@pytest.mark.parametrize("argv", [
+    ["region", "--resolution", "8"],
+    ["tolerance", str(TABLE3), "--points", "21"],
+    ["propose", "--top", "1", "--verify"],
+])
+def test_more_workers_than_four_per_core_is_one_line(capsys, monkeypatch, argv):
+    # --workers 100000 forked thousands of processes until the machine stalled; the studies
+    # are CPU-bound: at most 4 processes per core (here 2 cores: 8; 9 is the first refused,
+    # so that a regression forks 9 processes, not 100000)
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert main([*argv, "--workers", "9"]) == 2
+    assert "--workers = 9: must be an integer from 1 to 8 (4 per core, 2 cores here" in _one_line(capsys)
+
+
+def test_more_scan_points_than_the_cap_is_one_line(tmp_path, capsys):
+    # --points 1e8 would have run for days (about 12 ms a point); 10001 is the first refused
+    out = tmp_path / "t.json"
+    assert main(["tolerance", str(TABLE3), "--points", "10001", "--json", str(out)]) == 2
+    assert "--points = 10001: must be an integer from 5 to 10000" in _one_line(capsys)
+    assert not out.exists()
+
+
+def test_an_animation_beyond_the_drive_range_is_one_line_before_drake(tmp_path, capsys):
+    # --f-hz 1e9: the Drake steps follow the drive period, the run would have taken days.
+    # Checked against the rig's drive range before pydrake is imported
+    out = tmp_path / "a.html"
+    assert main(["animate", str(TABLE3), "--f-hz", "1e9", "--out", str(out)]) == 2
+    assert "--f-hz = 1000000000.0: must lie between 0.179 and 329.4 (Hz)" in _one_line(capsys)
+    assert not out.exists()

@@ -222,7 +222,8 @@ def terminate_as_interrupt():
 def add_study_options(parser, what: str) -> None:
     """--workers, --dask, --checkpoint, --progress (study commands)."""
     g = parser.add_argument_group(f"where {what} run, checkpoints, progress")
-    g.add_argument("--workers", type=int, help="local processes (default: all cores; 1: serial)")
+    g.add_argument("--workers", type=int,
+                   help="local processes (default: all cores; 1: serial; at most 4 per core)")
     g.add_argument("--dask", metavar="ADDRESS",
                    help="Dask scheduler, e.g. tcp://host:8786 (see README, Scaling out)")
     g.add_argument("--checkpoint", metavar="DIR",

@@ -25,7 +25,9 @@ MAX_PERIODS = 1000
 
 def add_arguments(p):
     c.add_rig(p)
-    p.add_argument("--f-hz", dest="f_hz", type=float, required=True, help="drive frequency, Hz")
+    p.add_argument("--f-hz", dest="f_hz", type=float, required=True,
+                   help="drive frequency, Hz: within 0.01 min(1, Omega0) to 10 max(1, Omega0) "
+                        "times f_s (the analysis's drive range)")
     p.add_argument("--out", metavar="FILE.html", required=True, help="the HTML page to write")
     p.add_argument("--periods", type=int, default=3, help="periods recorded (default 3)")
     p.add_argument("--slowdown", type=float, default=50.0,
@@ -43,13 +45,12 @@ def run(args) -> int:
     import math
 
     from ..errors import InputError
+    from ..formulas import check_drive
     from ..io import atomic_write_text, provenance
-    from ..multibody.animate import recording_html, steady_vibration
-    from ..multibody.model import rig_geometry
+    from ..physics.params import rig_params
     from ..rig import load_rig
 
     c.check_outputs(args, "out", "json")
-    f = c.number("--f-hz", args.f_hz, positive=True)
     if not 1 <= args.periods <= MAX_PERIODS:
         raise InputError("--periods", args.periods, f"must be an integer from 1 to {MAX_PERIODS} "
                          "(the page holds every frame)")
@@ -57,6 +58,13 @@ def run(args) -> int:
     if args.settle is not None:
         c.number("--settle", args.settle, nonnegative=True)
     rig = load_rig(args.rig)
+    rp = rig_params(rig)
+    # the drive range of the analysis: the Drake steps follow the drive's period, so 1e9 Hz
+    # would have taken days to settle
+    f = check_drive("--f-hz", args.f_hz, rp.Omega0, rp.f_s_hz)
+    from ..multibody.animate import recording_html, steady_vibration
+    from ..multibody.model import rig_geometry
+
     rig_geometry(rig)  # reject rigs the Drake model cannot build before simulating
     sv = steady_vibration(rig, f, tension_only=True if args.tension_only else None,
                           settle_time=args.settle, periods=args.periods)
@@ -67,7 +75,6 @@ def run(args) -> int:
     c.echo(f"  amplitudes: shaker x_s {r['x_s_amplitude'] * 1e3:.4g} mm, relative z "
            f"{r['z_amplitude'] * 1e3:.4g} mm, tube acceleration {r['acceleration_amplitude']:.4g} "
            f"m/s² ({r['acceleration_amplitude'] / 9.80665:.3g} g)")
-    from ..physics.params import rig_params
     from ..simulation.progress import HBBranches
 
     # which harmonic-balance branch the switch-on from rest landed on (first harmonic)

@@ -203,6 +203,8 @@ def _verify(args, res, result, ex, root):
 
 
 def _check(args):
+    from ..study.executors import check_workers
+
     if args.top is None or not 1 <= args.top <= 50:
         raise InputError("--top", args.top, "must be an integer from 1 to 50")
     if not args.verify:
@@ -210,8 +212,7 @@ def _check(args):
                         ("--checkpoint", args.checkpoint)):
             if v is not None:
                 raise InputError(flag, v, "is for --verify (where and how the Drake checks run)")
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", args.workers, "must be a positive integer")
+    check_workers(args.workers)
     c.check_outputs(args, "json")
     c.check_progress(args)
     out_dir = check_out_dir(args.out) if args.out else None

@@ -53,7 +53,8 @@ def add_arguments(p):
     p.add_argument("--mu-max", dest="mu_max", type=float, default=0.5,
                    help="top of the mu axis (default 0.5)")
     p.add_argument("--workers", type=int, default=None,
-                   help="processes for the map (default: the number of cores)")
+                   help="processes for the map (default: the number of cores; at most 4 "
+                        "per core)")
     c.add_balance(p, law=False)
     p.add_argument("--lines", type=int, default=12,
                    help="with --harmonics: rows and columns on which the converged boundary is "
@@ -71,9 +72,9 @@ def _check_flags(args):
         raise InputError("--resolution", args.resolution, "must be between 4 and 2000")
     omax = c.number("--Omega0-max", args.omega0_max, positive=True)
     mmax = c.number("--mu-max", args.mu_max, positive=True)
-    workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
-    if workers < 1:
-        raise InputError("--workers", workers, "must be at least 1")
+    from ..study.executors import check_workers
+
+    workers = check_workers(args.workers) or os.cpu_count() or 1
     H, _ = c.balance_options(args, rig=False)
     if H is not None and not 2 <= args.lines <= 200:
         raise InputError("--lines", args.lines, "must be between 2 and 200")

@@ -212,6 +212,7 @@ def _monte_carlo(args, rig, tols, ex, root, line):
 
 
 def _check(args, patch: float) -> None:
+    from ..study.executors import check_workers
     from ..study.tolerance import check_patch, check_scan_points, check_span
 
     check_span(args.span)
@@ -219,8 +220,7 @@ def _check(args, patch: float) -> None:
     check_scan_points(args.points)
     if args.chunk_size is not None and args.chunk_size < 1:
         raise InputError("--chunk-size", args.chunk_size, "must be a positive integer")
-    if args.workers is not None and args.workers < 1:
-        raise InputError("--workers", args.workers, "must be a positive integer")
+    check_workers(args.workers)
     if args.monte_carlo is None and (args.tolerances or args.normal or args.uniform or args.verify):
         raise InputError("--monte-carlo", None, "is needed with --tolerances/--normal/--uniform/"
                          "--verify (the number of samples)")

@@ -32,6 +32,27 @@ from typing import Any, Callable, Iterator, Sequence
 from ..errors import InputError
 
 
+# Local worker processes: at most MAX_WORKERS_PER_CORE per core. The studies are CPU-bound
+# (beyond the cores, processes only take turns) and every process holds its own numpy and
+# scipy (with --verify pydrake too, some 0.3 GB): --workers 100000 forked thousands of
+# processes until the machine stalled. A few per core still let a user oversubscribe a
+# machine whose core count the container understates.
+MAX_WORKERS_PER_CORE = 4
+
+
+def check_workers(workers) -> int | None:
+    """--workers: None (all cores) or an integer from 1 to MAX_WORKERS_PER_CORE x the cores."""
+    if workers is None:
+        return None
+    cores = os.cpu_count() or 1
+    top = MAX_WORKERS_PER_CORE * cores
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= top:
+        raise InputError("--workers", workers, f"must be an integer from 1 to {top} "
+                         f"({MAX_WORKERS_PER_CORE} per core, {cores} cores here: the work is "
+                         "CPU-bound, more processes only take turns)")
+    return workers
+
+
 # What a study's workers import (``open_executor(preload=...)``): the analytic studies, and
 # with Drake verification pydrake and the multibody model code as well.
 STUDY_PRELOAD = ("design.study.montecarlo", "design.study.verify_proposals")
@@ -182,9 +203,7 @@ def open_executor(workers: int | None = None, dask: str | None = None,
         finally:
             client.close()
         return
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
-                                or workers < 1):
-        raise InputError("--workers", workers, "must be a positive integer")
+    check_workers(workers)
     n = workers or os.cpu_count() or 1
     if n == 1:
         yield SerialExecutor()
