@@ -326,3 +326,27 @@ def test_an_animation_beyond_the_drive_range_is_one_line_before_drake(tmp_path, 
     assert main(["animate", str(TABLE3), "--f-hz", "1e9", "--out", str(out)]) == 2
     assert "--f-hz = 1000000000.0: must lie between 0.179 and 329.4 (Hz)" in _one_line(capsys)
     assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, flag, needs", [
+    (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--max-harmonics", "5"],
+     "--max-harmonics = 5", "needs --harmonics auto"),
+    (["isola", str(TABLE3), "--harmonics", "7", "--max-harmonics", "9"],
+     "--max-harmonics = 9", "needs --harmonics auto"),
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+      "--no-progress", "--ramp-periods", "10"], "--ramp-periods = 10", "needs --start ramp"),
+    (["tolerance", str(TABLE3), "--points", "21", "--checkpoint", "{tmp}/ck"],
+     "--checkpoint = ", "needs --monte-carlo N"),
+    (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--Omega-min", "0.5"],
+     "--Omega-min = 0.5", "needs dimensionless input (--mu --Omega0"),
+    (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--Omega-max", "1.8"],
+     "--Omega-max = 1.8", "with a rig file give --fmin/--fmax (Hz)"),
+])
+def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, needs):
+    # each was silently ignored (exit 0, and the result not what was asked for); "given" is
+    # an argparse default of None, so even the default's value given is refused
+    out = tmp_path / "o.json"
+    assert main([a.format(tmp=tmp_path) for a in argv] + ["--json", str(out)]) == 2
+    err = _one_line(capsys)
+    assert flag in err and needs in err
+    assert not out.exists() and not (tmp_path / "ck").exists()

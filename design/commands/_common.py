@@ -44,6 +44,22 @@ def require_dimensionless(args, names=tuple(_DIMENSIONLESS_FLAGS)) -> None:
                        give)
 
 
+def check_unused(args, flags, needs: str, why: str = "without it the flag would be ignored"
+                 ) -> None:
+    """Flags given to a run that does not use them are an error, not silently ignored.
+
+    ``flags``: argparse dests whose default is None (so "given" is "not None", whatever the
+    value), as a mapping dest -> flag or an iterable of dests (flag ``--dest`` with ``-``).
+    The first one given is one line: the flag, its value, ``needs <needs>; <why>``.
+    """
+    items = flags.items() if isinstance(flags, dict) else ((d, "--" + d.replace("_", "-"))
+                                                           for d in flags)
+    for dest, flag in items:
+        v = getattr(args, dest, None)
+        if v is not None:
+            raise InputError(flag, v, f"needs {needs}; {why}")
+
+
 def add_outputs(parser: argparse.ArgumentParser, plot: bool = True) -> None:
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON (SI units)")
     if plot:
@@ -154,32 +170,41 @@ def add_balance(parser: argparse.ArgumentParser, law: bool = True) -> None:
                    help="odd harmonics 1, 3, ..., H in the balance (an odd integer), or auto: "
                         "raise H until the harmonic amplitudes change by < 1e-5 relative "
                         "(default: the single-harmonic balance)")
-    g.add_argument("--max-harmonics", dest="max_harmonics", type=int, default=41, metavar="N",
+    g.add_argument("--max-harmonics", dest="max_harmonics", type=int, metavar="N",
                    help="with --harmonics auto: give up (an error, nothing written) if the "
-                        "balance has not converged by H = N (default 41)")
+                        f"balance has not converged by H = N (default {MAX_HARMONICS})")
     if law:
         g.add_argument("--law", choices=("cubic", "exact"), help=LAW_HELP)
+
+
+MAX_HARMONICS = 41  # --max-harmonics when not given
 
 
 def balance_options(args, rig: bool) -> tuple:
     """(H or None, law) from --harmonics/--law; None: the single-harmonic model (cubic law).
 
     The law defaults to exact for a rig file and cubic for dimensionless input; --law
-    without --harmonics, or exact with dimensionless input, is an InputError.
+    without --harmonics, exact with dimensionless input, or --max-harmonics without
+    --harmonics auto is an InputError. ``args.max_harmonics`` is set to its default
+    (:data:`MAX_HARMONICS`) when not given.
     """
-    from ..physics.mhb import check_harmonics
+    from ..physics.mhb import H_MAX, check_harmonics
 
     h = getattr(args, "harmonics", None)
     law = getattr(args, "law", None)
-    if h is None:
+    H = None if h is None else check_harmonics(h)
+    if H != "auto":
+        check_unused(args, ("max_harmonics",), "--harmonics auto",
+                     f"with --harmonics {H} the balance has H = {H} fixed" if H is not None else
+                     "without --harmonics the model is the single-harmonic balance")
+    if getattr(args, "max_harmonics", None) is None:
+        args.max_harmonics = MAX_HARMONICS
+    if H is None:
         if law == "exact":
             raise InputError("--law", law, "needs --harmonics H|auto (without it the model is "
                              "the single-harmonic balance of the cubic law)")
         return None, "cubic"
-    H = check_harmonics(h)
-    mh = getattr(args, "max_harmonics", 41)
-    from ..physics.mhb import H_MAX
-
+    mh = args.max_harmonics
     if not (isinstance(mh, int) and 1 <= mh <= H_MAX and mh % 2 == 1):
         raise InputError("--max-harmonics", mh, f"must be an odd integer from 1 to {H_MAX}")
     if law is None:

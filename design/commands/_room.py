@@ -46,11 +46,7 @@ ROOM_FLAGS = ("catalogue", "line_material", "container_material", "tube_material
 def check_room_unused(args, used_by: str) -> None:
     """A room flag given to a run that does not read the room is an error (it would be
     ignored, and a missing --catalogue file would pass unnoticed)."""
-    for dest in ROOM_FLAGS:
-        v = getattr(args, dest, None)
-        if v is not None:
-            raise InputError("--" + dest.replace("_", "-"), v, f"is for {used_by}; this run "
-                             "does not use the room")
+    c.check_unused(args, ROOM_FLAGS, used_by, "this run does not use the room")
 
 
 def room_from_args(args):

@@ -42,6 +42,10 @@ examples:
   isola-rig frc --mu 0.2 --Omega0 0.2 --gamma 0.022 --zeta-s 0.02 --zeta 0.03 --harmonics 9"""
 
 
+OMEGA_RANGE = (0.2, 1.8)  # the default --Omega-min, --Omega-max
+_OMEGA_FLAGS = {"omega_min": "--Omega-min", "omega_max": "--Omega-max"}
+
+
 def add_arguments(p):
     c.add_rig(p, optional=True)
     p.add_argument("--fmin", type=float, help="lowest frequency, Hz (rig input; default 0.5 f_s)")
@@ -50,11 +54,11 @@ def add_arguments(p):
                         "drive frequencies the analysis handles: 0.01 min(1, Omega0) to "
                         "10 max(1, Omega0) times f_s")
     c.add_dimensionless(p)
-    p.add_argument("--Omega-min", dest="omega_min", type=float, default=0.2,
-                   help="lowest Ω for dimensionless input (default 0.2)")
-    p.add_argument("--Omega-max", dest="omega_max", type=float, default=1.8,
-                   help="highest Ω for dimensionless input (default 1.8); both within "
-                        "0.01 min(1, Omega0) to 10 max(1, Omega0)")
+    p.add_argument("--Omega-min", dest="omega_min", type=float,
+                   help=f"lowest Ω for dimensionless input (default {OMEGA_RANGE[0]:g})")
+    p.add_argument("--Omega-max", dest="omega_max", type=float,
+                   help=f"highest Ω for dimensionless input (default {OMEGA_RANGE[1]:g}); both "
+                        "within 0.01 min(1, Omega0) to 10 max(1, Omega0)")
     p.add_argument("--points", type=int, default=2000, help="frequencies in the grid (default 2000)")
     p.add_argument("--no-floquet", dest="floquet", action="store_false",
                    help="slow-flow stability only (skip the Floquet refinement)")
@@ -75,6 +79,8 @@ def _inputs(args):
         if any(v is not None for v in dims):
             raise InputError("--mu/--Omega0/...", "given", "give either a RIG file or dimensionless "
                              "parameters, not both")
+        c.check_unused(args, _OMEGA_FLAGS, "dimensionless input (--mu --Omega0 --gamma "
+                       "--zeta-s --zeta)", "with a rig file give --fmin/--fmax (Hz)")
         rig = load_rig(args.rig)
         rp = rig_params(rig)
         fmin = args.fmin if args.fmin is not None else 0.5 * rp.f_s_hz
@@ -89,7 +95,9 @@ def _inputs(args):
                          "need a RIG file; for dimensionless input use --Omega-min/--Omega-max")
     c.require_dimensionless(args)
     p = params_from_cli(*dims)
-    lo, hi = c.frequency_range("--Omega-min", args.omega_min, "--Omega-max", args.omega_max, unit="-")
+    lo, hi = c.frequency_range(
+        "--Omega-min", OMEGA_RANGE[0] if args.omega_min is None else args.omega_min,
+        "--Omega-max", OMEGA_RANGE[1] if args.omega_max is None else args.omega_max, unit="-")
     for flag, O in (("--Omega-min", lo), ("--Omega-max", hi)):
         check_drive(flag, O, p.Omega0)
     return p, None, np.linspace(lo, hi, args.points), None, {"params": p}

@@ -208,10 +208,8 @@ def _check(args):
     if args.top is None or not 1 <= args.top <= 50:
         raise InputError("--top", args.top, "must be an integer from 1 to 50")
     if not args.verify:
-        for flag, v in (("--workers", args.workers), ("--dask", args.dask),
-                        ("--checkpoint", args.checkpoint)):
-            if v is not None:
-                raise InputError(flag, v, "is for --verify (where and how the Drake checks run)")
+        c.check_unused(args, ("workers", "dask", "checkpoint"), "--verify",
+                       "it says where and how the Drake checks run")
     check_workers(args.workers)
     c.check_outputs(args, "json")
     c.check_progress(args)

@@ -52,7 +52,7 @@ def add_arguments(p):
                         "default), 'ramp' (from rest, the amplitude ramped up over "
                         "--ramp-periods) or a JSON file with a state: a sweep's final_state or "
                         "a checkpoint's state")
-    p.add_argument("--ramp-periods", type=int, default=RAMP_PERIODS, metavar="N",
+    p.add_argument("--ramp-periods", type=int, metavar="N",
                    help=f"with --start ramp: drive periods (at --from) over which the amplitude "
                         f"rises from 0 to F, raised cosine (default {RAMP_PERIODS})")
     c.add_outputs(p)
@@ -117,6 +117,11 @@ def _check_flags(args, freqs) -> None:
         if freqs.size < 2:
             raise InputError("--csv", args.csv, "a measured sweep needs at least two steps "
                              "(--from and --to one --step or more apart)")
+    if args.start != "ramp":
+        c.check_unused(args, ("ramp_periods",), "--start ramp",
+                       "only the ramp raises the drive's amplitude over periods")
+    if args.ramp_periods is None:
+        args.ramp_periods = RAMP_PERIODS
     if not 1 <= args.ramp_periods <= 100000:
         raise InputError("--ramp-periods", args.ramp_periods, "must be an integer from 1 to 100000")
 

@@ -224,6 +224,9 @@ def _check(args, patch: float) -> None:
     if args.monte_carlo is None and (args.tolerances or args.normal or args.uniform or args.verify):
         raise InputError("--monte-carlo", None, "is needed with --tolerances/--normal/--uniform/"
                          "--verify (the number of samples)")
+    if args.monte_carlo is None:
+        c.check_unused(args, ("checkpoint",), "--monte-carlo N",
+                       "only the Monte Carlo keeps a checkpoint")
     if args.monte_carlo is not None and args.monte_carlo < 1:
         raise InputError("--monte-carlo", args.monte_carlo, "must be a positive integer")
     c.check_seed(args.seed)
