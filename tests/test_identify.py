@@ -356,6 +356,7 @@ def test_simulate_measurement_drives_each_step_with_its_own_force(table3):
     assert np.max(np.abs(d.acc / StepModel(table3, same, labels="slow_flow").predict({}).acc - 1)) > 0.02
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # beyond the drive range on purpose
 def test_the_main_scan_is_robust_to_a_root_lost_to_rounding():
     # far above the model's drive range (Table 3 rig at 5000 Hz, Omega = 152) the closed-form
     # roots lose the response at some frequencies; a lost root is no loss of stability, and
