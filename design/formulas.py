@@ -65,6 +65,13 @@ def dimensionless_arrays(m_s, k_s, c_s, F, m, k1, k3, c1) -> dict:
 # every dimensionless input is checked against them once, when it is read.
 DIMENSIONLESS_RANGES = {"mu": (1e-9, 1e3), "Omega0": (1e-6, 1e4), "gamma": (0.0, 1e30),
                         "zeta_s": (0.0, 100.0), "zeta": (0.0, 100.0)}
+# γ is 0 (a linear attachment) or at least GAMMA_MIN. Below it the amplitude relation's
+# cubic in W² has its two extra roots ~1/γ away from the linear one, and its closed form
+# (design.physics.hb.cubic_positive_roots) loses the linear root to rounding once γ W² falls
+# to ~1e-14: the FRC of the Table 3 rig at γ = 1e-14 is labelled detached throughout, at
+# 1e-16 it has 83 spurious branches (measured). The hardening is then below 1e-12 of the
+# linear stiffness at any amplitude the model reaches: the attachment is linear.
+GAMMA_MIN = 1e-12
 
 
 def check_ranges(p, *, names: dict[str, str] | None = None,
@@ -77,12 +84,60 @@ def check_ranges(p, *, names: dict[str, str] | None = None,
     """
     for name, (lo, hi) in DIMENSIONLESS_RANGES.items():
         v = float(p[name] if isinstance(p, dict) else getattr(p, name))
-        if not lo <= v <= hi:
+        tiny = name == "gamma" and 0 < v < GAMMA_MIN
+        if not lo <= v <= hi or tiny:
             why = f" ({origin[name]})" if origin and name in origin else ""
+            span = (f"be 0 (a linear attachment) or lie between {GAMMA_MIN:g} and {hi:g}"
+                    if name == "gamma" else f"lie between {lo:g} and {hi:g}")
             raise InputError((names or {}).get(name, name), v,
-                             f"must lie between {lo:g} and {hi:g}{why}, the range the analysis "
-                             "handles", source)
+                             f"must {span}{why}, the range the analysis handles", source)
     return p
+
+
+# The drive frequencies the analysis handles, as Ω = ω/ω_s: from DRIVE_SPAN[0]·min(1, Ω0) to
+# DRIVE_SPAN[1]·max(1, Ω0), two decades below and one above the two linear resonances (the
+# shaker's at Ω = 1, the attachment's near Ω0; the hardening bends the main curve up by tens
+# of percent: Table 3's upper fold is at Ω = 1.4). Far beyond, the closed-form roots of the
+# amplitude relation lose the response to rounding (Table 3 rig: from Ω ≈ 100 on, where a jump
+# measured at 5000 Hz found a "loss of stability" of a response that had no root left; a rig
+# of Ω0 = 0.01 from Ω ≈ 20; below Ω ≈ 1e-3 min(1, Ω0): measured), and a simulated drive's
+# cost grows with the frequency (steps per period). No rig's test band comes near either end.
+DRIVE_SPAN = (0.01, 10.0)
+
+
+def _round_out(x: float, up: bool) -> float:
+    """``x`` rounded to 4 significant digits, away from the range it bounds."""
+    e = math.floor(math.log10(x)) - 3
+    m = x / 10.0**e
+    m = math.ceil(m - 1e-9) if up else math.floor(m + 1e-9)
+    return m * 10.0**e
+
+
+def drive_range(Omega0: float, f_s_hz: float | None = None) -> tuple[float, float]:
+    """(lo, hi): the drive frequencies the analysis handles (:data:`DRIVE_SPAN`) as Ω, or in
+    Hz when ``f_s_hz`` (the shaker's natural frequency) is given; rounded outward to 4
+    significant digits, so that the limits printed are the limits checked."""
+    lo, hi = DRIVE_SPAN[0] * min(1.0, Omega0), DRIVE_SPAN[1] * max(1.0, Omega0)
+    if f_s_hz is not None:
+        lo, hi = lo * f_s_hz, hi * f_s_hz
+    return _round_out(lo, up=False), _round_out(hi, up=True)
+
+
+def check_drive(field: str, value, Omega0: float, f_s_hz: float | None = None,
+                source: str | None = None) -> float:
+    """``value`` (Hz with ``f_s_hz``, else Ω) as a float, or :class:`InputError` if it is not
+    a finite number within :func:`drive_range`."""
+    from .errors import finite_number
+
+    unit = "Hz" if f_s_hz is not None else "Omega = ω/ω_s"
+    v = finite_number(field, value, source=source, unit=unit, positive=True)
+    lo, hi = drive_range(Omega0, f_s_hz)
+    if not lo <= v <= hi:
+        times = f" times f_s = {f_s_hz:.4g} Hz" if f_s_hz is not None else ""
+        raise InputError(field, value, f"must lie between {lo:g} and {hi:g} ({unit}): the drive "
+                         f"frequencies the analysis handles, {DRIVE_SPAN[0]:g} min(1, Omega0) to "
+                         f"{DRIVE_SPAN[1]:g} max(1, Omega0){times} (Omega0 = {Omega0:.4g})", source)
+    return v
 
 
 RIG_ORIGIN = {"mu": "mu = m/m_s: attachment.mass, shaker.mass",

@@ -205,3 +205,148 @@ def test_room_flags_on_a_run_without_the_room_are_one_line(capsys, extra):
     assert main(["tolerance", str(TABLE3), "--points", "21", *extra]) == 2
     err = _one_line(capsys)
     assert extra[0] in err and "does not use the room" in err
+
+
+@pytest.mark.parametrize("argv, data, what", [
+    (["compare", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,5000,1.1\n",
+     "line 3, column f_hz = 5000.0"),
+    (["fit", "{rig}", "{data}"], "sweep,f_hz,acc\na,20,1\na,5000,1.1\n",
+     "line 3, column f_hz = 5000.0"),
+    (["fit", "{rig}", "--jumps", "{data}"], "sweep,direction,f_hz\na,up,5000\n",
+     "line 2, column f_hz = 5000.0"),
+])
+def test_data_beyond_the_drive_frequencies_of_the_model_is_one_line(tmp_path, capsys, argv,
+                                                                    data, what):
+    # at 5000 Hz the amplitude relation lost its root to rounding (an IndexError; so did
+    # 1e308 Hz, now refused when read). The Table 3 rig's analysis handles 0.179 ... 329.4 Hz
+    # (0.01 min(1, Omega0) ... 10 max(1, Omega0) times f_s = 32.93 Hz)
+    csv = tmp_path / "d.csv"
+    csv.write_text(data)
+    out = tmp_path / "o.json"
+    assert main([a.format(rig=TABLE3, data=csv) for a in argv] + ["--json", str(out)]) == 2
+    err = _one_line(capsys)
+    assert what in err and "must lie between 0.179 and 329.4 (Hz)" in err and str(csv) in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["fit", "--shaker", "{data}"], ["compare", "{rig}", "{data}"]])
+def test_a_frequency_no_shaker_drives_is_one_line_when_read(tmp_path, capsys, argv):
+    # the bare-shaker fit has no rig to bound the frequencies: 1e308 Hz made |X|/F = acc/ω²
+    # underflow to 0 and its half-power start took the log of it (math domain error)
+    csv = tmp_path / "d.csv"
+    csv.write_text("sweep,f_hz,acc,force_n\n" + "".join(f"a,{f},{a},1\n" for f, a in
+                                                       ((20, 1), (25, 1.5), (30, 2), (35, 2.5),
+                                                        (40, 3), ("1e308", 1.1))))
+    assert main([a.format(rig=TABLE3, data=csv) for a in argv]) == 2
+    err = _one_line(capsys)
+    assert "line 7, column f_hz = '1e308': must lie between 0.001 and 100000 Hz" in err
+
+
+@pytest.mark.parametrize("change, field", [
+    (("force = 1.8 ", "force = 1e-300 "), "shaker.force"),
+    (("stroke = 6.5e-3 ", "stroke = 1e300 "), "rating.stroke"),
+])
+def test_a_shaker_file_is_checked_as_a_rig_files_shaker(tmp_path, capsys, change, field):
+    # a force of 1e-300 N passed the shaker file (positive, finite) and reached the search as
+    # gamma = 0, where math.log(gamma) failed (math domain error); a rig file's [shaker]
+    # refuses it: SI inputs have magnitudes 1e-15 ... 1e15
+    from design.study.catalogue import DEFAULT_SHAKER
+
+    text = DEFAULT_SHAKER.read_text()
+    assert change[0] in text
+    sh = tmp_path / "shaker.toml"
+    sh.write_text(text.replace(*change, 1))
+    assert main(["propose", "--shaker", str(sh)]) == 2
+    err = _one_line(capsys)
+    assert f"{field} = " in err and "the magnitude of a rig's SI inputs lies between 1e-15" in err
+
+
+FIG3A = ["--mu", "0.2", "--Omega0", "0.2", "--zeta-s", "0.02", "--zeta", "0.03"]
+
+
+@pytest.mark.parametrize("argv, what", [
+    # 1e308 Hz overflowed the amplitude relation (RuntimeWarnings, exit 0, NaN curves)
+    (["frc", str(TABLE3), "--fmax", "1e308"], "--fmax = 1e+308: must lie between 0.179 and 329.4 (Hz)"),
+    (["frc", *FIG3A, "--gamma", "0.022", "--Omega-max", "1e300"],
+     "--Omega-max = 1e+300: must lie between 0.002 and 10 (Omega"),
+    # gamma² underflowed in the cubic (divide by zero); below 1e-12 its closed form loses the
+    # linear root and the FRC is spurious branches
+    (["frc", *FIG3A, "--gamma", "1e-300"], "--gamma = 1e-300: must be 0 (a linear attachment) "
+                                           "or lie between 1e-12 and 1e+30"),
+    (["drift", str(TABLE3), "--duration", "1e300"], "--duration = 1e+300: must be at most 1000 h"),
+    (["tolerance", str(TABLE3), "--span", "1e300"], "--span = 1e+300: must be a number greater "
+                                                    "than 1 and at most 1000"),
+    (["tolerance", str(TABLE3), "--patch", "1e300"], "--patch = 1e+300: must lie between 0.001 "
+                                                     "and 10 mm"),
+])
+def test_huge_or_tiny_flag_values_are_one_line(tmp_path, capsys, argv, what):
+    out = tmp_path / "o.json"
+    assert main([*argv, "--json", str(out)]) == 2
+    assert what in _one_line(capsys)
+    assert not out.exists()
+
+
+def test_a_rig_whose_gamma_is_below_what_the_analysis_resolves_is_one_line(tmp_path, capsys):
+    # F = 1e-9 N on the Table 3 rig: gamma = 4.68e-22, and the FRC was 120 spurious branches
+    rig = tmp_path / "rig.toml"
+    rig.write_text(TABLE3.read_text().replace("force = 1.8", "force = 1e-9", 1))
+    assert "force = 1e-9" in rig.read_text()
+    assert main(["frc", str(rig)]) == 2
+    err = _one_line(capsys)
+    assert "gamma = 4.6" in err and "must be 0 (a linear attachment) or lie between 1e-12" in err
+    assert "shaker.force" in err
+
+
+@pytest.mark.parametrize("argv", [
+    ["region", "--resolution", "8"],
+    ["tolerance", str(TABLE3), "--points", "21"],
+    ["propose", "--top", "1", "--verify"],
+])
+def test_more_workers_than_four_per_core_is_one_line(capsys, monkeypatch, argv):
+    # --workers 100000 forked thousands of processes until the machine stalled; the studies
+    # are CPU-bound: at most 4 processes per core (here 2 cores: 8; 9 is the first refused,
+    # so that a regression forks 9 processes, not 100000)
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert main([*argv, "--workers", "9"]) == 2
+    assert "--workers = 9: must be an integer from 1 to 8 (4 per core, 2 cores here" in _one_line(capsys)
+
+
+def test_more_scan_points_than_the_cap_is_one_line(tmp_path, capsys):
+    # --points 1e8 would have run for days (about 12 ms a point); 10001 is the first refused
+    out = tmp_path / "t.json"
+    assert main(["tolerance", str(TABLE3), "--points", "10001", "--json", str(out)]) == 2
+    assert "--points = 10001: must be an integer from 5 to 10000" in _one_line(capsys)
+    assert not out.exists()
+
+
+def test_an_animation_beyond_the_drive_range_is_one_line_before_drake(tmp_path, capsys):
+    # --f-hz 1e9: the Drake steps follow the drive period, the run would have taken days.
+    # Checked against the rig's drive range before pydrake is imported
+    out = tmp_path / "a.html"
+    assert main(["animate", str(TABLE3), "--f-hz", "1e9", "--out", str(out)]) == 2
+    assert "--f-hz = 1000000000.0: must lie between 0.179 and 329.4 (Hz)" in _one_line(capsys)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, flag, needs", [
+    (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--max-harmonics", "5"],
+     "--max-harmonics = 5", "needs --harmonics auto"),
+    (["isola", str(TABLE3), "--harmonics", "7", "--max-harmonics", "9"],
+     "--max-harmonics = 9", "needs --harmonics auto"),
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+      "--no-progress", "--ramp-periods", "10"], "--ramp-periods = 10", "needs --start ramp"),
+    (["tolerance", str(TABLE3), "--points", "21", "--checkpoint", "{tmp}/ck"],
+     "--checkpoint = ", "needs --monte-carlo N"),
+    (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--Omega-min", "0.5"],
+     "--Omega-min = 0.5", "needs dimensionless input (--mu --Omega0"),
+    (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--Omega-max", "1.8"],
+     "--Omega-max = 1.8", "with a rig file give --fmin/--fmax (Hz)"),
+])
+def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, needs):
+    # each was silently ignored (exit 0, and the result not what was asked for); "given" is
+    # an argparse default of None, so even the default's value given is refused
+    out = tmp_path / "o.json"
+    assert main([a.format(tmp=tmp_path) for a in argv] + ["--json", str(out)]) == 2
+    err = _one_line(capsys)
+    assert flag in err and needs in err
+    assert not out.exists() and not (tmp_path / "ck").exists()
