@@ -65,13 +65,13 @@ def dimensionless_arrays(m_s, k_s, c_s, F, m, k1, k3, c1) -> dict:
 # every dimensionless input is checked against them once, when it is read.
 DIMENSIONLESS_RANGES = {"mu": (1e-9, 1e3), "Omega0": (1e-6, 1e4), "gamma": (0.0, 1e30),
                         "zeta_s": (0.0, 100.0), "zeta": (0.0, 100.0)}
-# γ is 0 (a linear attachment) or at least GAMMA_MIN. Below it the amplitude relation's
-# cubic in W² has its two extra roots ~1/γ away from the linear one, and its closed form
-# (design.physics.hb.cubic_positive_roots) loses the linear root to rounding once γ W² falls
-# to ~1e-14: the FRC of the Table 3 rig at γ = 1e-14 is labelled detached throughout, at
-# 1e-16 it has 83 spurious branches (measured). The hardening is then below 1e-12 of the
-# linear stiffness at any amplitude the model reaches: the attachment is linear.
-GAMMA_MIN = 1e-12
+# γ is 0 (a linear attachment) or at least GAMMA_MIN. The amplitude relation's cubic in W²
+# has γ² as its leading coefficient and the hardening's two roots ~1/γ away from the linear
+# one (design.physics.hb.cubic_positive_roots keeps the linear one to full precision down to
+# γ = 1e-30, checked against the linear closed form); from about γ = 1e-60 the squares
+# overflow (measured). At 1e-30 the hardening changes the response by ~1e-30 relative: the
+# attachment is linear, and γ = 0 says so.
+GAMMA_MIN = 1e-30
 
 
 def check_ranges(p, *, names: dict[str, str] | None = None,

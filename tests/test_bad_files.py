@@ -269,10 +269,9 @@ FIG3A = ["--mu", "0.2", "--Omega0", "0.2", "--zeta-s", "0.02", "--zeta", "0.03"]
     (["frc", str(TABLE3), "--fmax", "1e308"], "--fmax = 1e+308: must lie between 0.179 and 329.4 (Hz)"),
     (["frc", *FIG3A, "--gamma", "0.022", "--Omega-max", "1e300"],
      "--Omega-max = 1e+300: must lie between 0.002 and 10 (Omega"),
-    # gamma² underflowed in the cubic (divide by zero); below 1e-12 its closed form loses the
-    # linear root and the FRC is spurious branches
+    # gamma² underflowed in the cubic (divide by zero); below 1e-30 the hardening is nil
     (["frc", *FIG3A, "--gamma", "1e-300"], "--gamma = 1e-300: must be 0 (a linear attachment) "
-                                           "or lie between 1e-12 and 1e+30"),
+                                           "or lie between 1e-30 and 1e+30"),
     (["drift", str(TABLE3), "--duration", "1e300"], "--duration = 1e+300: must be at most 1000 h"),
     (["tolerance", str(TABLE3), "--span", "1e300"], "--span = 1e+300: must be a number greater "
                                                     "than 1 and at most 1000"),
@@ -287,13 +286,13 @@ def test_huge_or_tiny_flag_values_are_one_line(tmp_path, capsys, argv, what):
 
 
 def test_a_rig_whose_gamma_is_below_what_the_analysis_resolves_is_one_line(tmp_path, capsys):
-    # F = 1e-9 N on the Table 3 rig: gamma = 4.68e-22, and the FRC was 120 spurious branches
+    # F = 1e-14 N on the Table 3 rig: gamma = 4.68e-32, below what the cubic's squares hold
     rig = tmp_path / "rig.toml"
-    rig.write_text(TABLE3.read_text().replace("force = 1.8", "force = 1e-9", 1))
-    assert "force = 1e-9" in rig.read_text()
+    rig.write_text(TABLE3.read_text().replace("force = 1.8", "force = 1e-14", 1))
+    assert "force = 1e-14" in rig.read_text()
     assert main(["frc", str(rig)]) == 2
     err = _one_line(capsys)
-    assert "gamma = 4.6" in err and "must be 0 (a linear attachment) or lie between 1e-12" in err
+    assert "gamma = 4.6" in err and "must be 0 (a linear attachment) or lie between 1e-30" in err
     assert "shaker.force" in err
 
 

@@ -37,6 +37,30 @@ def test_linear_limit_closed_form():
     assert np.all(b.stability == "stable")  # a damped linear system is stable everywhere
 
 
+@pytest.mark.parametrize("Omega0, gamma", [(0.54, 1e-9), (0.54, 1e-12), (0.54, 1e-16),
+                                           (0.54, 1e-30), (3.0, 1e-9), (0.1, 3e-10)])
+def test_weak_hardening_tends_to_the_linear_closed_form(Omega0, gamma):
+    # γ → 0: one real root (the cubic's other two are a complex pair ~1/γ), within 1e-4 of
+    # the linear response (the hardening moves it by < 3e-6 here) over two decades below and
+    # one above the resonances, and an exact root of the cubic to 1e-13 (its residual in exact
+    # rational arithmetic). The closed form found it as the difference of two ~1/γ numbers: at
+    # γ = 1e-12 it was negative (no root) at 7010 of these 20001 frequencies, and 700 times too
+    # large at others; at γ = 1e-9 it was off by a factor 2.4 near Ω = 0.005
+    from fractions import Fraction
+
+    p = Params(mu=0.2, Omega0=Omega0, gamma=gamma, zeta_s=0.02, zeta=0.03)
+    Om = np.linspace(0.01 * min(1, Omega0), 10 * max(1, Omega0), 20001)
+    R = positive_roots(Om, p)
+    assert np.all(np.sum(np.isfinite(R), axis=1) == 1)
+    lin = positive_roots(Om, p.replace(gamma=0.0))[:, 0]
+    assert np.max(np.abs(R[:, 0] / lin - 1)) < 1e-4
+    c = cubic_coefficients(Om, p)
+    for k in range(0, Om.size, 97):
+        r, ck = Fraction(R[k, 0]), [Fraction(v) for v in c[k]]
+        terms = [ck[0] * r**3, ck[1] * r**2, ck[2] * r, ck[3]]
+        assert abs(sum(terms)) / sum(abs(t) for t in terms) < 1e-13, Om[k]
+
+
 def test_poly2d_matches_cubic_coefficients():
     for p in (FIG3A, FIG3B, Params(0.0188, 0.543, 0.0015, 0.0148, 0.004)):
         C = amplitude_poly2d(p)

@@ -119,12 +119,36 @@ def positive_roots(Omega, p: Params, polish: int = 2) -> np.ndarray:
 
 def cubic_positive_roots(c: np.ndarray, polish: int = 2) -> np.ndarray:
     """The real positive roots of c[:, 0] r³ + c[:, 1] r² + c[:, 2] r + c[:, 3] (one cubic per
-    row, c[:, 0] ≠ 0): (N, 3), unsorted, NaN where a root is complex or not positive."""
-    # the monic cubic x³ + a2 x² + a1 x + a0 in closed form (trigonometric / Cardano)
+    row, c[:, 0] ≠ 0): (N, 3), unsorted, NaN where a root is complex or not positive.
+
+    The closed form (:func:`real_cubic_roots`) finds a root as t - a2/3, with an absolute error
+    of about eps |a2|, so a root much smaller than the others loses its digits: for a weak
+    hardening (γ → 0) the two roots of the hardening are ~1/γ and the linear response r is
+    what remains after cancelling them (at γ = 1e-12 on the Table 3 rig's Ω0 it came out
+    negative at a third of the frequencies). The reversed cubic in 1/r has that root as its
+    largest, found to full precision. Where a root of the direct form is small against |a2|
+    (or none is positive), the reversed cubic is solved too; both sets are Newton-polished on
+    the original cubic, and the reversed set replaces the direct one where a direct root fits
+    badly (backward error, the residual over the sum of the terms' magnitudes, above
+    :data:`BACKWARD_TOL`) and the reversed set fits better.
+    """
     a2, a1, a0 = (c[:, 1] / c[:, 0]), (c[:, 2] / c[:, 0]), (c[:, 3] / c[:, 0])
-    r = real_cubic_roots(a2, a1, a0)
-    r = np.where(r > 0, r, np.nan)
-    # Newton polish on the original cubic (companion eigenvalues lose digits at large spread)
+    r = _polished(c, np.where((r := real_cubic_roots(a2, a1, a0)) > 0, r, np.nan), polish)
+    # rows where some root is below 1e-10 |a2|: it lost 6 of its ~16 digits to the shift, more
+    # than two polishing Newton steps restore (those above keep the direct form's roots)
+    small = np.abs(r) < 1e-10 * np.abs(a2)[:, None]
+    rows = np.flatnonzero(np.any(small, axis=1) | ~np.any(np.isfinite(r), axis=1))
+    if rows.size:
+        cr = c[rows]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = real_cubic_roots(cr[:, 2] / cr[:, 3], cr[:, 1] / cr[:, 3], cr[:, 0] / cr[:, 3])
+            inv = _polished(cr, np.where(s > 0, 1.0 / s, np.nan), polish)
+        r[rows] = _best_fitting(cr, r[rows], inv)
+    return r
+
+
+def _polished(c: np.ndarray, r: np.ndarray, polish: int) -> np.ndarray:
+    """Newton steps on the original cubic (closed forms lose digits at a large spread)."""
     for _ in range(polish):
         f = ((c[:, 0:1] * r + c[:, 1:2]) * r + c[:, 2:3]) * r + c[:, 3:4]
         df = (3 * c[:, 0:1] * r + 2 * c[:, 1:2]) * r + c[:, 2:3]
@@ -132,6 +156,36 @@ def cubic_positive_roots(c: np.ndarray, polish: int = 2) -> np.ndarray:
         # never let a polish step move a root further than a tenth of itself (near double roots)
         r = r - np.clip(step, -0.1 * np.abs(r), 0.1 * np.abs(r))
     return r
+
+
+BACKWARD_TOL = 1e-10  # a root fits when its backward error is below this
+
+
+def _best_fitting(c: np.ndarray, direct: np.ndarray, reversed_: np.ndarray) -> np.ndarray:
+    """Per row, the direct roots if every one fits, else the reversed ones if every one fits,
+    else the roots of either that fit (a reversed one only where no direct one lies within
+    1e-6 of it), the best three; the direct roots where nothing fits."""
+    ed, er = _backward_error(c, direct), _backward_error(c, reversed_)
+    fit_d, fit_r = ed < BACKWARD_TOL, er < BACKWARD_TOL
+    all_d = np.all(fit_d | np.isnan(direct), axis=1) & np.any(fit_d, axis=1)
+    all_r = np.all(fit_r | np.isnan(reversed_), axis=1) & np.any(fit_r, axis=1)
+    out = np.where(all_d[:, None], direct, np.where(all_r[:, None], reversed_, direct))
+    for i in np.flatnonzero(~all_d & ~all_r):
+        cand = [(e, x) for e, x, ok in zip(ed[i], direct[i], fit_d[i]) if ok]
+        for e, x, ok in zip(er[i], reversed_[i], fit_r[i]):
+            if ok and all(abs(x - y) > 1e-6 * abs(x) for _, y in cand):
+                cand.append((e, x))
+        if cand:
+            best = sorted(cand)[:3]
+            out[i] = [x for _, x in best] + [np.nan] * (3 - len(best))
+    return out
+
+
+def _backward_error(c: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """|p(r)| / Σ|c_k r^k| per root (NaN roots: NaN): the relative change of the coefficients
+    that makes r an exact root."""
+    terms = np.stack([c[:, 0:1] * r**3, c[:, 1:2] * r**2, c[:, 2:3] * r, c[:, 3:4] + 0 * r])
+    return np.abs(terms.sum(0)) / np.abs(terms).sum(0)
 
 
 def complex_amplitudes(Omega, r, p: Params):
