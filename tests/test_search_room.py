@@ -190,3 +190,24 @@ def test_proposal_json_has_the_drift(bb):
     assert "after assembly" in b and "±1 K" in b and "±2 %RH" in b
     rel = p["environment"]["relaxation"]
     assert rel["wait_h"] >= 1.0 and rel["hz_per_ln_h"] > 0 and "Relaxation" in b
+
+
+def test_when_no_room_helps_the_search_says_so_and_ends(shaker, cat, monkeypatch):
+    """A shaker force of 1 µN: no design of the catalogue has an isola, room or no room. The
+    search asks once whether a room without temperature and humidity swings would keep one,
+    and stops there. Before, every search of a smaller box asked again (5 more per level):
+    `propose` with the default catalogue ran for over 10 minutes without an answer."""
+    weak = dataclasses.replace(shaker, shaker=dataclasses.replace(shaker.shaker, force=1e-6))
+    calls = []
+    real = search_mod.search
+    monkeypatch.setattr(search_mod, "search",
+                        lambda *a, **k: calls.append(k.get("explain_room", True)) or real(*a, **k))
+    res = search_mod.search(weak, cat, top=1)
+    assert not res.best
+    assert res.room_needed == {"fraction": None, "temperature": 0.0, "humidity": 0.0,
+                               "hours": list(cat.environment.hours)}
+    assert calls == [True, False]  # the search, then the still room, nothing more
+    from design.report.markdown import table_lines
+
+    text = "\n".join(table_lines(proposal.result_dict(res)))
+    assert "the room is not what rules them out" in text

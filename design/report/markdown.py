@@ -243,7 +243,10 @@ def room_needed_lines(result: dict[str, Any]) -> list[str]:
            f"{env['settle'] + env['duration']:.3g} h after assembly)."]
     fix = ("use a line that takes up no water (fluorocarbon, material \"pvdf\"), or narrow "
            "the catalogue's [environment] to what your room holds (docs/environment.md)")
-    if need:
+    if need and need.get("fraction") is None:
+        out.append("  A room whose temperature and humidity hold still keeps none of them "
+                   "either: the room is not what rules them out (the limits above are).")
+    elif need:
         out.append(f"  With the room held to ±{need['temperature']:.2g} K and "
                    f"±{need['humidity']:.2g} %RH (1/{1 / need['fraction']:.0f} of the box) the "
                    f"catalogue builds {need['container']}, {need['line']}, Δ "

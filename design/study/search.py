@@ -140,10 +140,13 @@ def _binding(rejected: list[Evaluation], util0, approx, cutoff: float) -> dict[s
 
 
 def search(shaker: ShakerSpec, cat: Catalogue, top: int = 5, *, exhaustive: bool = False,
-           polish: bool = True, progress: Callable[[str], None] | None = None) -> SearchResult:
+           polish: bool = True, progress: Callable[[str], None] | None = None,
+           explain_room: bool = True) -> SearchResult:
     """The ``top`` best feasible designs of the catalogue (module docstring, steps 1-5).
 
     ``polish=False`` leaves continuous ranges at their grid (step 5 skipped).
+    ``explain_room``: when the room's box keeps no design, find how still the room would have
+    to be (:func:`room_needed`, which searches with it off).
     """
     if top < 1:
         raise InputError("--top", top, "must be a positive integer")
@@ -211,7 +214,7 @@ def search(shaker: ShakerSpec, cat: Catalogue, top: int = 5, *, exhaustive: bool
     if k:
         res.rejected_better["isola_robust"] = res.rejected_better.get("isola_robust", 0) + k
     res.counts["room_corner_bounds"] = len(lost)
-    if room is not None and not res.best and not exhaustive:
+    if room is not None and not res.best and not exhaustive and explain_room:
         res.room_needed = room_needed(shaker, cat, progress=progress)
     return res
 
@@ -298,16 +301,27 @@ ROOM_FRACTIONS = (0.5, 0.25, 0.125, 0.0625, 0.03125)
 def room_needed(shaker: ShakerSpec, cat: Catalogue, *, progress=None) -> dict | None:
     """No design survives the room: how still would the room have to be?
 
-    The box's ± ΔT and ± ΔRH scaled together by 1/2, 1/4, ... 1/32 (same test hours), the
-    search rerun at each until one proposes: that design, and the fraction (a factor 2 from
-    the largest that works). None when even 1/32 of the box keeps nothing.
+    First the box without its temperature and humidity swings (same test hours): if that
+    keeps nothing either, the room is not what rules the designs out, and the answer is
+    ``{"fraction": None, ...}`` at once. Otherwise the box's ± ΔT and ± ΔRH scaled together
+    by 1/2, 1/4, ... 1/32, the search rerun at each until one proposes: that design, and the
+    fraction (a factor 2 from the largest that works). None when even 1/32 of the box keeps
+    nothing. The searches here do not ask the question again (``explain_room=False``): each
+    would rerun the fractions of its own box, 5 more searches per level, without end when no
+    room helps (a shaker force of 1e-6 N ran for over 10 minutes).
     """
     from dataclasses import replace
 
     box = cat.environment
+    still = replace(box, temperature=0.0, humidity=0.0)
+    if not search(shaker, replace(cat, environment=still), top=1, explain_room=False).best:
+        if progress:
+            progress("nothing survives the room, nor a room whose temperature and humidity "
+                     "hold still: the room is not what rules the designs out")
+        return {"fraction": None, "temperature": 0.0, "humidity": 0.0, "hours": list(box.hours)}
     for f in ROOM_FRACTIONS:
         small = replace(box, temperature=f * box.temperature, humidity=f * box.humidity)
-        res = search(shaker, replace(cat, environment=small), top=1)
+        res = search(shaker, replace(cat, environment=small), top=1, explain_room=False)
         if res.best:
             ev, sp = res.best[0], res.space
             out = {"fraction": f, "temperature": small.temperature, "humidity": small.humidity,
