@@ -349,3 +349,14 @@ def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, n
     err = _one_line(capsys)
     assert flag in err and needs in err
     assert not out.exists() and not (tmp_path / "ck").exists()
+
+
+@pytest.mark.parametrize("flags, what", [
+    (["--from", "1e6", "--to", "1e6", "--step", "1"], "--from = 1000000.0: must lie between 0.179 and 329.4 (Hz)"),
+    (["--from", "20", "--to", "5000", "--step", "10"], "--to = 5000.0: must lie between 0.179 and 329.4 (Hz)"),
+])
+def test_a_sweep_beyond_the_drive_range_is_one_line(tmp_path, capsys, flags, what):
+    # a sweep at 1 MHz stepped the lumped model at the drive's period for days
+    out = tmp_path / "s.json"
+    assert main(["sweep", str(TABLE3), "--model", "lumped", *flags, "--json", str(out)]) == 2
+    assert what in _one_line(capsys) and not out.exists()

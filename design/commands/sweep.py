@@ -200,12 +200,19 @@ def run(args) -> int:
     from ..simulation.steady import SettleOptions
     from ..simulation.stepped import (default_checkpoint_path, inputs_key, is_checkpoint_file,
                                       step_frequencies)
+    from ..formulas import check_drive
+    from ..physics.params import rig_params
     from ..rig import load_rig
 
     c.check_outputs(args, "json", "plot", "csv")
     if args.checkpoint:
         check_writable(args.checkpoint, "--checkpoint")
     rig = load_rig(args.rig)
+    # the drive range of the analysis (design.formulas.drive_range): the steps follow the
+    # drive's period, so a sweep far above it would take days to settle
+    rp = rig_params(rig)
+    for flag, f in (("--from", args.f_from), ("--to", args.f_to)):
+        check_drive(flag, f, rp.Omega0, rp.f_s_hz)
     freqs = step_frequencies(args.f_from, args.f_to, args.step)
     _check_flags(args, freqs)
     start, phase = _start_state(args.start)
