@@ -103,6 +103,8 @@ def check_ranges(p, *, names: dict[str, str] | None = None,
 # of Ω0 = 0.01 from Ω ≈ 20; below Ω ≈ 1e-3 min(1, Ω0): measured), and a simulated drive's
 # cost grows with the frequency (steps per period). No rig's test band comes near either end.
 DRIVE_SPAN = (0.01, 10.0)
+# the range in words, for help texts and messages
+DRIVE_RANGE_TEXT = f"{DRIVE_SPAN[0]:g} min(1, Omega0) to {DRIVE_SPAN[1]:g} max(1, Omega0)"
 
 
 def _round_out(x: float, up: bool) -> float:
@@ -135,8 +137,8 @@ def check_drive(field: str, value, Omega0: float, f_s_hz: float | None = None,
     if not lo <= v <= hi:
         times = f" times f_s = {f_s_hz:.4g} Hz" if f_s_hz is not None else ""
         raise InputError(field, value, f"must lie between {lo:g} and {hi:g} ({unit}): the drive "
-                         f"frequencies the analysis handles, {DRIVE_SPAN[0]:g} min(1, Omega0) to "
-                         f"{DRIVE_SPAN[1]:g} max(1, Omega0){times} (Omega0 = {Omega0:.4g})", source)
+                         f"frequencies the analysis handles, {DRIVE_RANGE_TEXT}{times} "
+                         f"(Omega0 = {Omega0:.4g})", source)
     return v
 
 

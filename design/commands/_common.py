@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError, MissingInput
+from ..formulas import DIMENSIONLESS_RANGES, GAMMA_MIN
 from ..io import check_writable, provenance, write_json
 
 
@@ -23,7 +24,8 @@ def add_dimensionless(parser: argparse.ArgumentParser, gamma: bool = True) -> No
     g.add_argument("--Omega0", type=float, help="frequency ratio sqrt(k1/(mu k_s)) (-)")
     if gamma:
         g.add_argument("--gamma", type=float,
-                       help="nonlinearity k3 F²/(mu k_s³) (-): 0 (linear) or 1e-12 to 1e30")
+                       help=f"nonlinearity k3 F²/(mu k_s³) (-): 0 (linear) or {GAMMA_MIN:g} to "
+                            f"{DIMENSIONLESS_RANGES['gamma'][1]:g}")
     g.add_argument("--zeta-s", dest="zeta_s", type=float, help="shaker damping ratio (-)")
     g.add_argument("--zeta", type=float, help="attachment damping ratio c1/(2 m ω_s) (-)")
 

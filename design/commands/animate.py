@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from . import _common as c
+from ..formulas import DRIVE_RANGE_TEXT
 
 HELP = "record the Drake rig in steady vibration at one drive frequency as an offline HTML page"
 DESCRIPTION = HELP + """
@@ -26,8 +27,8 @@ MAX_PERIODS = 1000
 def add_arguments(p):
     c.add_rig(p)
     p.add_argument("--f-hz", dest="f_hz", type=float, required=True,
-                   help="drive frequency, Hz: within 0.01 min(1, Omega0) to 10 max(1, Omega0) "
-                        "times f_s (the analysis's drive range)")
+                   help=f"drive frequency, Hz: within {DRIVE_RANGE_TEXT} times f_s (the "
+                        "analysis's drive range)")
     p.add_argument("--out", metavar="FILE.html", required=True, help="the HTML page to write")
     p.add_argument("--periods", type=int, default=3, help="periods recorded (default 3)")
     p.add_argument("--slowdown", type=float, default=50.0,

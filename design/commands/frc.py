@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _common as c
+from ..formulas import DRIVE_RANGE_TEXT
 from ..errors import InputError
 
 HELP = "frequency response curve: every branch, its stability, folds and Neimark-Sacker points"
@@ -51,14 +52,13 @@ def add_arguments(p):
     p.add_argument("--fmin", type=float, help="lowest frequency, Hz (rig input; default 0.5 f_s)")
     p.add_argument("--fmax", type=float,
                    help="highest frequency, Hz (rig input; default 1.4 f_s). Both within the "
-                        "drive frequencies the analysis handles: 0.01 min(1, Omega0) to "
-                        "10 max(1, Omega0) times f_s")
+                        f"drive frequencies the analysis handles: {DRIVE_RANGE_TEXT} times f_s")
     c.add_dimensionless(p)
     p.add_argument("--Omega-min", dest="omega_min", type=float,
                    help=f"lowest Ω for dimensionless input (default {OMEGA_RANGE[0]:g})")
     p.add_argument("--Omega-max", dest="omega_max", type=float,
                    help=f"highest Ω for dimensionless input (default {OMEGA_RANGE[1]:g}); both "
-                        "within 0.01 min(1, Omega0) to 10 max(1, Omega0)")
+                        f"within {DRIVE_RANGE_TEXT}")
     p.add_argument("--points", type=int, default=2000, help="frequencies in the grid (default 2000)")
     p.add_argument("--no-floquet", dest="floquet", action="store_false",
                    help="slow-flow stability only (skip the Floquet refinement)")
