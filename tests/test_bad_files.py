@@ -269,6 +269,11 @@ FIG3A = ["--mu", "0.2", "--Omega0", "0.2", "--zeta-s", "0.02", "--zeta", "0.03"]
     (["frc", str(TABLE3), "--fmax", "1e308"], "--fmax = 1e+308: must lie between 0.179 and 329.4 (Hz)"),
     (["frc", *FIG3A, "--gamma", "0.022", "--Omega-max", "1e300"],
      "--Omega-max = 1e+300: must lie between 0.002 and 10 (Omega"),
+    # a sweep at 1 MHz stepped the lumped model at the drive's period for days
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "1e6", "--to", "1e6", "--step", "1"],
+     "--from = 1000000.0: must lie between 0.179 and 329.4 (Hz)"),
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "20", "--to", "5000", "--step", "10"],
+     "--to = 5000.0: must lie between 0.179 and 329.4 (Hz)"),
     # gamma² underflowed in the cubic (divide by zero); below 1e-30 the hardening is nil
     (["frc", *FIG3A, "--gamma", "1e-300"], "--gamma = 1e-300: must be 0 (a linear attachment) "
                                            "or lie between 1e-30 and 1e+30"),
@@ -350,13 +355,3 @@ def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, n
     assert flag in err and needs in err
     assert not out.exists() and not (tmp_path / "ck").exists()
 
-
-@pytest.mark.parametrize("flags, what", [
-    (["--from", "1e6", "--to", "1e6", "--step", "1"], "--from = 1000000.0: must lie between 0.179 and 329.4 (Hz)"),
-    (["--from", "20", "--to", "5000", "--step", "10"], "--to = 5000.0: must lie between 0.179 and 329.4 (Hz)"),
-])
-def test_a_sweep_beyond_the_drive_range_is_one_line(tmp_path, capsys, flags, what):
-    # a sweep at 1 MHz stepped the lumped model at the drive's period for days
-    out = tmp_path / "s.json"
-    assert main(["sweep", str(TABLE3), "--model", "lumped", *flags, "--json", str(out)]) == 2
-    assert what in _one_line(capsys) and not out.exists()
