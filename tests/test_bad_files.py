@@ -282,6 +282,11 @@ FIG3A = ["--mu", "0.2", "--Omega0", "0.2", "--zeta-s", "0.02", "--zeta", "0.03"]
                                                     "than 1 and at most 1000"),
     (["tolerance", str(TABLE3), "--patch", "1e300"], "--patch = 1e+300: must lie between 0.001 "
                                                      "and 10 mm"),
+    # a step's cap of 1e9 periods: a step that never settles (near a Neimark-Sacker point)
+    # would have run for weeks; the same cap as the ramp's
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+      "--max-periods", "1000000000"], "--max-periods = 1000000000: must be an integer from 8 "
+                                      "to 100000"),
 ])
 def test_huge_or_tiny_flag_values_are_one_line(tmp_path, capsys, argv, what):
     out = tmp_path / "o.json"
@@ -323,12 +328,20 @@ def test_more_scan_points_than_the_cap_is_one_line(tmp_path, capsys):
     assert not out.exists()
 
 
-def test_an_animation_beyond_the_drive_range_is_one_line_before_drake(tmp_path, capsys):
-    # --f-hz 1e9: the Drake steps follow the drive period, the run would have taken days.
-    # Checked against the rig's drive range before pydrake is imported
+@pytest.mark.parametrize("argv, what", [
+    # --f-hz 1e9: the Drake steps follow the drive period, the run would have taken days
+    (["--f-hz", "1e9"], "--f-hz = 1000000000.0: must lie between 0.179 and 329.4 (Hz)"),
+    # a million seconds of settling at 28 Hz: 2.8e7 periods, weeks in Drake; the cap is the
+    # sweep's 100000 periods (3571 s at 28 Hz)
+    (["--f-hz", "28", "--settle", "1e6"], "--settle = 1000000.0: must be at most 3571 s "
+                                          "(100000 periods of the drive at 28 Hz)"),
+])
+def test_an_animation_beyond_what_can_be_simulated_is_one_line_before_drake(tmp_path, capsys,
+                                                                           argv, what):
+    # checked against the rig's drive range before pydrake is imported
     out = tmp_path / "a.html"
-    assert main(["animate", str(TABLE3), "--f-hz", "1e9", "--out", str(out)]) == 2
-    assert "--f-hz = 1000000000.0: must lie between 0.179 and 329.4 (Hz)" in _one_line(capsys)
+    assert main(["animate", str(TABLE3), *argv, "--out", str(out)]) == 2
+    assert what in _one_line(capsys)
     assert not out.exists()
 
 
@@ -345,6 +358,16 @@ def test_an_animation_beyond_the_drive_range_is_one_line_before_drake(tmp_path, 
      "--Omega-min = 0.5", "needs dimensionless input (--mu --Omega0"),
     (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--Omega-max", "1.8"],
      "--Omega-max = 1.8", "with a rig file give --fmin/--fmax (Hz)"),
+    # the margins of other inputs than the stretch are not counted in patches
+    (["tolerance", str(TABLE3), "--points", "21", "--param", "force", "--patch", "0.05"],
+     "--patch = 0.05", "needs --param stretch"),
+    (["tolerance", str(TABLE3), "--points", "21", "--param", "temperature", "--patch", "0.1"],
+     "--patch = 0.1", "needs --param stretch"),
+    # --range sets the scan, and a room variable has its own range
+    (["tolerance", str(TABLE3), "--points", "21", "--range", "1e-4", "1e-3", "--span", "4"],
+     "--span = 4.0", "needs a scan of a rig input without --range; --range sets the scan"),
+    (["tolerance", str(TABLE3), "--points", "21", "--param", "hours", "--span", "3"],
+     "--span = 3.0", "the room's hours is scanned over its own range"),
 ])
 def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, needs):
     # each was silently ignored (exit 0, and the result not what was asked for); "given" is

@@ -50,6 +50,7 @@ def run(args) -> int:
     from ..io import atomic_write_text, provenance
     from ..physics.params import rig_params
     from ..rig import load_rig
+    from ..simulation.stepped import MAX_PERIODS as MAX_SIMULATED
 
     c.check_outputs(args, "out", "json")
     if not 1 <= args.periods <= MAX_PERIODS:
@@ -63,6 +64,9 @@ def run(args) -> int:
     # the drive range of the analysis: the Drake steps follow the drive's period, so 1e9 Hz
     # would have taken days to settle
     f = check_drive("--f-hz", args.f_hz, rp.Omega0, rp.f_s_hz)
+    if args.settle is not None and args.settle * f > MAX_SIMULATED:
+        raise InputError("--settle", args.settle, f"must be at most {MAX_SIMULATED / f:.4g} s "
+                         f"({MAX_SIMULATED} periods of the drive at {f:g} Hz)")
     from ..multibody.animate import recording_html, steady_vibration
     from ..multibody.model import rig_geometry
 

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from . import _common as c
-from ..simulation.stepped import RAMP_PERIODS
+from ..simulation.stepped import RAMP_PERIODS, check_periods
 
 
 HELP = "stepped-sine virtual experiment on the Drake multibody model (steady state at each step, jumps)"
@@ -68,7 +68,7 @@ def add_arguments(p):
     p.add_argument("--tol", type=float, default=2e-4,
                    help="steady-state tolerance, relative (default 2e-4)")
     p.add_argument("--max-periods", type=int, default=300,
-                   help="cap on the drive periods per step (default 300)")
+                   help="cap on the drive periods per step (8-100000; default 300)")
     p.add_argument("--no-gravity", action="store_true", help="switch gravity off (Drake model)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar or progress lines")
 
@@ -108,8 +108,7 @@ def _check_flags(args, freqs) -> None:
 
     if not (args.tol > 0 and args.tol < 0.1):
         raise InputError("--tol", args.tol, "must be between 0 and 0.1 (relative)")
-    if args.max_periods < 8:
-        raise InputError("--max-periods", args.max_periods, "must be at least 8")
+    check_periods("--max-periods", args.max_periods, least=8)
     if args.csv:
         from ..study.measured import check_label
 
@@ -122,8 +121,7 @@ def _check_flags(args, freqs) -> None:
                        "only the ramp raises the drive's amplitude over periods")
     if args.ramp_periods is None:
         args.ramp_periods = RAMP_PERIODS
-    if not 1 <= args.ramp_periods <= 100000:
-        raise InputError("--ramp-periods", args.ramp_periods, "must be an integer from 1 to 100000")
+    check_periods("--ramp-periods", args.ramp_periods)
 
 
 def _echo_result(res, max_periods: int) -> None:

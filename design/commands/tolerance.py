@@ -75,11 +75,13 @@ def add_arguments(p):
     c.add_rig(p)
     p.add_argument("--param", metavar="NAME",
                    help="input to vary (default stretch; e.g. line_diameter, attachment.mass, force)")
-    p.add_argument("--patch", metavar="MM", type=float, default=0.05,
-                   help="patch thickness in mm, for the stretch's margins (0.001-10; default 0.05)")
-    p.add_argument("--span", type=float, default=4.0,
+    p.add_argument("--patch", metavar="MM", type=float, default=None,
+                   help="patch thickness in mm, for the stretch's margins (0.001-10; default "
+                        "0.05); only with the stretch")
+    p.add_argument("--span", type=float, default=None,
                    help="first scan from value/SPAN to value*SPAN, extended while the isola "
-                        "lasts, up to value/1000 .. value*1000 (1 < SPAN <= 1000; default 4)")
+                        "lasts, up to value/1000 .. value*1000 (1 < SPAN <= 1000; default "
+                        "4); not with --range or a room parameter")
     p.add_argument("--range", nargs=2, type=float, metavar=("LO", "HI"),
                    help="scan range instead of --span, SI units of the input")
     p.add_argument("--points", type=int, default=121,
@@ -211,11 +213,12 @@ def _monte_carlo(args, rig, tols, ex, root, line):
     return mc
 
 
-def _check(args, patch: float) -> None:
+def _check(args, patch: float | None) -> None:
     from ..study.executors import check_workers
     from ..study.tolerance import check_patch, check_scan_points, check_span
 
-    check_span(args.span)
+    if args.span is not None:
+        check_span(args.span)
     check_patch(patch)
     check_scan_points(args.points)
     if args.chunk_size is not None and args.chunk_size < 1:
@@ -232,19 +235,46 @@ def _check(args, patch: float) -> None:
     c.check_seed(args.seed)
 
 
+def _scan_options(args, rig, room_param: str, patch: float | None) -> tuple:
+    """(span, patch) of the scan: each flag only where the scan uses it (one line, exit 2,
+    rather than silently ignored), else the default; None where the scan has no such thing.
+    """
+    from ..study.environment import ENV_PARAMS
+    from ..study.inputs import resolve_input
+    from ..study.tolerance import DEFAULT_PATCH, DEFAULT_SPAN, default_param
+
+    room = room_param in ENV_PARAMS
+    if args.span is not None and (args.range or room):
+        raise InputError("--span", args.span, "needs a scan of a rig input without --range; "
+                         + ("--range sets the scan" if args.range else
+                            f"the room's {room_param} is scanned over its own range"))
+    canonical = None if room else (resolve_input(rig, args.param) if args.param
+                                   else default_param(rig))
+    if canonical != "attachment.stretch":
+        if patch is not None:
+            raise InputError("--patch", args.patch, "needs --param stretch (a wrapped rig's "
+                             f"pre-tension); the margins of {canonical or room_param} are not "
+                             "counted in patches")
+    elif patch is None:
+        patch = DEFAULT_PATCH
+    span = None if (args.range or room) else (args.span or DEFAULT_SPAN)
+    return span, patch
+
+
 def _scan(args, rig, ex, model, room, room_param, bounds, patch, tols, root, line) -> tuple:
     """The interval along --param (the rig's input or the room's ``room_param``), then
     --sensitivity and --monte-carlo on the same executor: (interval result, JSON, Monte Carlo
     result or None)."""
     from ..study.environment import ENV_PARAMS, environment_interval
     from ..study.sensitivity import sensitivities
-    from ..study.tolerance import tolerance_interval
+    from ..study.tolerance import DEFAULT_SPAN, tolerance_interval
 
     if room_param in ENV_PARAMS:
         res = environment_interval(rig, room_param, room[0], room[1], bounds=bounds,
                                    points=args.points, executor=ex, chunk_size=args.chunk_size or 8)
     else:
-        res = tolerance_interval(rig, args.param, span=args.span, bounds=bounds, points=args.points,
+        res = tolerance_interval(rig, args.param, span=args.span or DEFAULT_SPAN, bounds=bounds,
+                                 points=args.points,
                                  patch=patch, executor=ex,
                                  chunk_size=args.chunk_size or 8, model=model)
     if model is not None:
@@ -268,7 +298,7 @@ def _inputs(args, rig, res, bounds, patch, tols, room) -> dict:
     """The provenance's inputs: the rig file's and every flag that shapes the result."""
     inputs = c.rig_inputs(args.rig, rig) | {
         "param": res.param, "span": args.span, "range": bounds, "points": args.points,
-        "patch": patch,
+        "patch": res.patch,
         "tolerances": None if tols is None else [t.__dict__ for t in tols],
         "monte_carlo": args.monte_carlo, "ci": args.ci, "confidence": args.confidence,
         "harmonics": args.harmonics, "law": args.law, "verify": args.verify}
@@ -300,7 +330,7 @@ def run(args) -> int:
     c.check_outputs(args, "json", "plot")
     H, law = c.balance_options(args, rig=True)
     model = None if H is None else MarginModel(H, law, args.max_harmonics)
-    patch = c.number("--patch", args.patch, positive=True) * 1e-3
+    patch = None if args.patch is None else c.number("--patch", args.patch, positive=True) * 1e-3
     _check(args, patch)
     rig = load_rig(args.rig)
     tols = root = None
@@ -314,6 +344,7 @@ def run(args) -> int:
     if room_param in ENV_PARAMS and model is not None:
         raise InputError("--harmonics", args.harmonics, f"applies to the rig's inputs; the room's "
                          f"{room_param} is scanned with the single-harmonic model")
+    args.span, patch = _scan_options(args, rig, room_param, patch)
     if room_param in ENV_PARAMS or args.sensitivity:
         room = room_from_args(args)
     else:

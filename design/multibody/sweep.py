@@ -17,8 +17,8 @@ from ..errors import InputError
 from ..simulation.lumped import LumpedSimulator
 from ..simulation.progress import HBBranches
 from ..simulation.steady import Ramp, SettleOptions
-from ..simulation.stepped import (JUMP_RATIO, RAMP_PERIODS, Checkpoint, SweepResult, inputs_key,
-                                  run_sweep, step_frequencies)
+from ..simulation.stepped import (JUMP_RATIO, RAMP_PERIODS, Checkpoint, SweepResult,
+                                  check_periods, inputs_key, run_sweep, step_frequencies)
 
 MODELS = ("drake", "lumped")
 
@@ -80,9 +80,8 @@ def sweep_rig(rig, f_from: float, f_to: float, step: float = 0.1, *, start="rest
     freqs = step_frequencies(f_from, f_to, step)
     if sim is None:
         sim = make_simulator(rig, model, phase=phase)
-    if isinstance(start, str) and start == "ramp" and not (
-            isinstance(ramp_periods, (int, np.integer)) and 1 <= ramp_periods <= 100000):
-        raise InputError("--ramp-periods", ramp_periods, "must be an integer from 1 to 100000")
+    if isinstance(start, str) and start == "ramp":
+        check_periods("--ramp-periods", ramp_periods)
     key = inputs_key(sweep_inputs(rig, freqs, start, sim, opts, jump_ratio, ramp_periods))
     ck = Checkpoint(checkpoint, key) if checkpoint is not None else None
     if predictor is None:

@@ -50,6 +50,18 @@ START_CHOICES = ("rest", "ramp")
 # 2.1 s at 24 Hz, 1.7 s at 29 Hz: about 1.5-2 attachment time constants 2m/c1 (1.2 s on the
 # Table 3 rig), the order of a signal generator's / amplifier's soft start.
 RAMP_PERIODS = 50
+# The most drive periods one stretch of simulation may be asked for (a ramp, one step's cap,
+# the settling before an animation). A sweep settles a step in tens of periods; 1e5 periods
+# take hours in the Drake model, and a larger number is a typo that would run for days.
+MAX_PERIODS = 100_000
+
+
+def check_periods(flag: str, n, least: int = 1) -> int:
+    """A count of drive periods: an integer from ``least`` to :data:`MAX_PERIODS`."""
+    if not (isinstance(n, (int, np.integer)) and not isinstance(n, bool)
+            and least <= n <= MAX_PERIODS):
+        raise InputError(flag, n, f"must be an integer from {least} to {MAX_PERIODS}")
+    return int(n)
 
 
 # ----------------------------------------------------------------------------------------
@@ -316,9 +328,7 @@ def run_sweep(sim, freqs, *, opts: SettleOptions = SettleOptions(), start: str |
     start_label = start if isinstance(start, str) else "state"
     ramp = None
     if isinstance(start, str) and start == "ramp":
-        if not (isinstance(ramp_periods, (int, np.integer)) and 1 <= ramp_periods <= 100000):
-            raise InputError("--ramp-periods", ramp_periods, "must be an integer from 1 to 100000")
-        ramp = Ramp(int(ramp_periods))
+        ramp = Ramp(check_periods("--ramp-periods", ramp_periods))
     bar, lines = _reporters(progress, lines, freqs.size, resumed)
     periods = sum(s.periods for s in steps)
     try:

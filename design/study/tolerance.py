@@ -39,6 +39,7 @@ DEFAULT_PATCH = 0.05e-3  # m: a thin plastic patch (Section 4 sets Δ with patch
 # a patch is a shim from a film of 1 µm to a plate of 10 mm (the stretch itself stays below
 # 10 % of the wire, a few mm to cm); the margins are counted in patches of this thickness
 PATCH_RANGE = (1e-6, 10e-3)  # m
+DEFAULT_SPAN = 4.0  # the first scan: value/4 .. value*4
 MAX_SPAN = 1000.0  # the scan's widest reach: value/1000 .. value*1000
 # grid points of a scan: 2001 took 25 s on one core (Table 3 rig, its extension included),
 # so the cap is about 2 minutes; the ends are refined to 1e-9 whatever the grid
@@ -397,7 +398,7 @@ def _extend_scan(grid, scan, x0: float, span: float, max_span: float, step: floa
             grid = np.concatenate([grid, ext])
 
 
-def tolerance_interval(rig: Rig, param: str | None = None, *, span: float = 4.0,
+def tolerance_interval(rig: Rig, param: str | None = None, *, span: float = DEFAULT_SPAN,
                        bounds: tuple[float, float] | None = None, points: int = 121,
                        extend: bool = True, max_span: float = MAX_SPAN, xtol_rel: float = 1e-9,
                        patch: float | None = DEFAULT_PATCH, executor=None,
