@@ -108,8 +108,35 @@ def test_screen_within_its_bounds(default_space, shaker):
     for i in np.argsort(-est)[:12]:
         wc = robust.worst_case(ev_mod._row(space, int(i)), shaker.shaker, cat)
         assert wc.margin <= est[i] + screen.ROBUST_DELTA
-    # designs flagged near the edge of the region have only a bound, never below 0
+    # designs flagged near the edge of the region have only a bound, never below 0 ...
     assert np.all(sc.margin[sc.need] >= 0)
+    # ... unless their exact margin is asked for (the search asks for those within the
+    # cheap limits); nothing else changes
+    near = np.flatnonzero(sc.need)[::40]
+    asked = np.zeros(space.size, dtype=bool)
+    asked[near] = True
+    sc2 = screen.screen_margins(space, cat, shaker, exact=asked)
+    for i in near:
+        m, _ = isola.margin_of(x["gamma"][i], isola.inner_intervals(x["mu"][i], x["Omega0"][i],
+                                                              x["zeta_s"][i], x["zeta"][i]))
+        assert sc2.margin[i] == m
+    assert np.array_equal(sc2.margin[~asked], sc.margin[~asked])
+    assert sc2.calls == sc.calls + near.size
+
+
+def test_the_screen_claims_no_isola_at_a_force_too_weak_for_any(default_space, shaker):
+    """F = 1 µN puts every design's γ ~1e-15, 25 ln units or more below its inner interval:
+    no design has an isola. The screen's bound near the edge of the region ignores γ, so
+    `propose` said "about 428 show an inner detached curve"; their exact margins say none."""
+    import dataclasses
+
+    cat, _ = default_space
+    weak = dataclasses.replace(shaker, shaker=dataclasses.replace(shaker.shaker, force=1e-6))
+    space = ds.design_space(weak, cat)
+    bound_only = screen.screen_margins(space, cat, weak)
+    assert np.sum(bound_only.margin > 0) == np.sum(bound_only.need) > 0  # regression: 578
+    sc = screen.screen_margins(space, cat, weak, exact=np.ones(space.size, dtype=bool))
+    assert not np.any(sc.margin > 0)
 
 
 def test_worst_case_is_the_worst_corner(default_space, shaker):

@@ -19,7 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..physics.isola import cached_gamma_intervals, singular_gamma_gradient
+from ..physics.isola import (cached_gamma_intervals, inner_intervals, margin_of,
+                             singular_gamma_gradient)
 from .catalogue import Catalogue, ShakerSpec
 from .design_space import Space
 
@@ -81,7 +82,7 @@ GRAD_KEYS = ("mu", "Omega0", "zeta_s", "zeta")
 class Screen:
     """The screen's answer for every design (arrays of N)."""
 
-    margin: np.ndarray  # approximate nominal margin (an upper bound where ``need``)
+    margin: np.ndarray  # approximate nominal margin (where ``need``: exact where asked, else a bound)
     need: np.ndarray  # near a change of the interval's structure: only a bound is known
     calls: int  # exact γ-interval computations spent
     ln_lo: np.ndarray
@@ -189,8 +190,15 @@ def _interpolate(out: Screen, nodes: list[_Node], sel, lnO, gam, shift) -> None:
 
 
 def screen_margins(space: Space, cat: Catalogue, shaker: ShakerSpec,
-                   ratio: float = SCREEN_RATIO) -> Screen:
-    """Approximate nominal margins and interval ends of every design (module docstring)."""
+                   ratio: float = SCREEN_RATIO, exact: np.ndarray | None = None) -> Screen:
+    """Approximate nominal margins and interval ends of every design (module docstring).
+
+    ``exact``: a mask of designs (e.g. those within the cheap limits) whose margin, where
+    the screen has only a bound (``need``: near the edge of the region), is computed
+    exactly instead. The bound ignores γ: at a weak force it claimed isolas for designs
+    whose γ lies 25 ln units below their interval (578 of the default catalogue's designs
+    are near an edge, and none of them has an isola at F = 1.8 N either).
+    """
     x, n = space.x, space.size
     out = Screen(np.full(n, -math.inf), np.zeros(n, dtype=bool), 0, np.full(n, np.nan),
                  np.full(n, np.nan), np.zeros((n, 4)), np.zeros((n, 4)))
@@ -214,4 +222,9 @@ def screen_margins(space: Space, cat: Catalogue, shaker: ShakerSpec,
         hub.refine({k: float(np.max(np.abs(v))) for k, v in shift.items()})
         _interpolate(out, hub.nodes, sel, lnO, np.log(x["gamma"][sel]), shift)
         out.calls += hub.calls
+    if exact is not None:
+        for i in np.flatnonzero(out.need & exact):
+            out.margin[i], _ = margin_of(float(x["gamma"][i]), inner_intervals(
+                x["mu"][i], x["Omega0"][i], x["zeta_s"][i], x["zeta"][i]))
+            out.calls += 1
     return out

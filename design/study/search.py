@@ -106,9 +106,10 @@ def _cheap_screen(util0: dict[str, np.ndarray], n: int) -> tuple[np.ndarray, dic
     return ok, screened
 
 
-def _estimates(space: Space, shaker: ShakerSpec, cat: Catalogue, util0, exhaustive: bool,
+def _estimates(space: Space, shaker: ShakerSpec, cat: Catalogue, util0, ok, exhaustive: bool,
                room=None):
-    """(approximate nominal margin, bound on the worst case, error bound, screen, calls)."""
+    """(approximate nominal margin, bound on the worst case, error bound, screen, calls);
+    ``ok``: the designs within the cheap limits (where the screen's bounds are made exact)."""
     x, n = space.x, space.size
     if exhaustive:
         approx = np.full(n, -math.inf)
@@ -117,7 +118,7 @@ def _estimates(space: Space, shaker: ShakerSpec, cat: Catalogue, util0, exhausti
                 x["mu"][i], x["Omega0"][i], x["zeta_s"][i], x["zeta"][i]))
         # every design with an isola is evaluated: the bound only orders
         return approx, approx, 0.0, None, int(np.sum(util0["geometry"] <= 1.0))
-    sc = screen_margins(space, cat, shaker)
+    sc = screen_margins(space, cat, shaker, exact=ok)
     if room is None:
         return sc.margin, robust_estimate(space, cat, sc), ROBUST_DELTA, sc, sc.calls
     return sc.margin, robust_estimate_room(space, cat, sc, room), ROOM_DELTA, sc, sc.calls
@@ -160,7 +161,8 @@ def search(shaker: ShakerSpec, cat: Catalogue, top: int = 5, *, exhaustive: bool
     if progress:
         progress(f"{n} combinations; {int(ok.sum())} within the geometry, static tension" +
                  (", wobble and slack-line limits" if room is not None else " and wobble limits"))
-    approx, bound, delta, sc, calls = _estimates(space, shaker, cat, util0, exhaustive, room)
+    approx, bound, delta, sc, calls = _estimates(space, shaker, cat, util0, ok, exhaustive,
+                                                   room)
     cand = np.flatnonzero(ok & (approx + (0.0 if exhaustive else SCREEN_DELTA) > 0))
     n_iso = int(np.sum(ok & (approx > 0)))
     screened["isola_exists"] = int(ok.sum() - n_iso)
