@@ -9,7 +9,6 @@ import os
 import platform
 import secrets
 import stat
-import subprocess
 import sys
 from dataclasses import asdict, is_dataclass
 from importlib import metadata
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .errors import InputError
+from .vcs import git_commit
 
 _PACKAGES = ("isola-rig", "numpy", "scipy", "matplotlib", "drake")
 
@@ -27,21 +27,6 @@ def _version(name: str) -> str | None:
     try:
         return metadata.version(name)
     except metadata.PackageNotFoundError:
-        return None
-
-
-def git_commit() -> str | None:
-    """The commit of the source tree the package runs from (None outside a checkout)."""
-    here = Path(__file__).resolve().parent
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=5)
-        if out.returncode != 0:
-            return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                               capture_output=True, text=True, timeout=5).stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
         return None
 
 

@@ -183,3 +183,18 @@ def imported(names) -> list[bool]:
     import sys
 
     return [n in sys.modules for n in names]
+
+
+def commit_all(path) -> str:
+    """``git init`` at ``path`` and commit everything in it (the author set here, the user's
+    git configuration not read); the commit's hash."""
+    import os
+    import subprocess
+
+    env = os.environ | {"GIT_AUTHOR_NAME": "t", "GIT_AUTHOR_EMAIL": "t@t",
+                        "GIT_COMMITTER_NAME": "t", "GIT_COMMITTER_EMAIL": "t@t",
+                        "GIT_CONFIG_GLOBAL": os.devnull, "GIT_CONFIG_NOSYSTEM": "1"}
+    for args in (["init", "-q"], ["add", "-A"], ["commit", "-q", "-m", "one"]):
+        subprocess.run(["git", *args], cwd=path, env=env, check=True, capture_output=True)
+    return subprocess.run(["git", "rev-parse", "HEAD"], cwd=path, env=env, check=True,
+                          capture_output=True, text=True).stdout.strip()

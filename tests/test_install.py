@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from design.rig import MODELS_DIR, PAPER_RIGS, load_rig, paper_rig_path
+from shared import commit_all
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL_FILES = ("package.xml", "rig.sdf.in", "table1.toml", "table3.toml")
@@ -43,14 +44,15 @@ def test_models_dir_holds_the_model_files_and_the_paper_rigs():
         assert load_rig(paper_rig_path(which)).name == which
 
 
-def _copy_source(dest: Path) -> Path:
-    """The files a build needs, copied so that the build leaves nothing in the repository."""
+def _copy_source(dest: Path) -> tuple[Path, str]:
+    """The files a build needs, copied so that the build leaves nothing in the repository,
+    and committed in a new git repository there: (folder, commit)."""
     ignore = shutil.ignore_patterns("__pycache__", "*.egg-info", "build", "*.pyc")
     for d in ("design", "models"):
         shutil.copytree(ROOT / d, dest / d, ignore=ignore)
-    for f in ("pyproject.toml", "README.md"):
+    for f in ("pyproject.toml", "README.md", ".gitignore"):
         shutil.copy2(ROOT / f, dest / f)
-    return dest
+    return dest, commit_all(dest)
 
 
 def _run(args, cwd, timeout=900):
@@ -66,9 +68,10 @@ def _venv(path: Path) -> Path:
     return path / "bin"
 
 
-def _check_commands(bin_dir: Path, work: Path, expect_root: Path) -> None:
-    """From a folder outside the repository: the copy that runs is ``expect_root``'s, and
-    modes, a short sweep and propose run on the paper rig that the package exposes."""
+def _check_commands(bin_dir: Path, work: Path, expect_root: Path, commit: str) -> None:
+    """From a folder outside the repository: the copy that runs is ``expect_root``'s, its
+    results name ``commit``, and modes, a short sweep and propose run on the paper rig that
+    the package exposes."""
     r = _run([bin_dir / "python", "-c",
               "import design, design.rig as r; print(design.__file__); print(r.MODELS_DIR); "
               "print(r.paper_rig_path('table3'))"], cwd=work)
@@ -79,6 +82,7 @@ def _check_commands(bin_dir: Path, work: Path, expect_root: Path) -> None:
     _run([bin_dir / "isola-rig", "modes", rig, "--json", "modes.json"], cwd=work)
     modes = json.loads((work / "modes.json").read_text())
     assert modes["provenance"]["versions"]["isola-rig"] == "0.1.0"
+    assert modes["provenance"]["git_commit"] == commit
 
     r = _run([bin_dir / "isola-rig", "sweep", rig, "--from", "20", "--to", "20.2", "--step", "0.1",
               "--json", "sweep.json", "--no-progress"], cwd=work)
@@ -99,7 +103,7 @@ def _check_commands(bin_dir: Path, work: Path, expect_root: Path) -> None:
 @pytest.mark.slow
 @pytest.mark.drake
 def test_wheel_install_runs_the_drake_commands_from_any_folder(tmp_path):
-    src = _copy_source(tmp_path / "src")
+    src, commit = _copy_source(tmp_path / "src")
     dist = tmp_path / "dist"
     _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index",
           "-w", dist, src], cwd=tmp_path)
@@ -107,6 +111,8 @@ def test_wheel_install_runs_the_drake_commands_from_any_folder(tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert {f"design/models/{f}" for f in MODEL_FILES} <= names
     assert not any(n.startswith("models/") for n in names)  # no top-level "models" package
+    # the commit it was built from (design._buildinfo): an installed copy has no checkout
+    assert zipfile.ZipFile(wheel).read("design/_commit.txt").decode().strip() == commit
 
     bin_dir = _venv(tmp_path / "venv")
     _run([bin_dir / "python", "-m", "pip", "install", "--no-deps", "--no-index", "--force-reinstall",
@@ -114,16 +120,16 @@ def test_wheel_install_runs_the_drake_commands_from_any_folder(tmp_path):
     shutil.rmtree(src)  # the installed copy must not need the source
     work = tmp_path / "work"
     work.mkdir()
-    _check_commands(bin_dir, work, tmp_path / "venv")
+    _check_commands(bin_dir, work, tmp_path / "venv", commit)
 
 
 @pytest.mark.slow
 @pytest.mark.drake
 def test_editable_install_finds_the_models_beside_the_source(tmp_path):
-    src = _copy_source(tmp_path / "src")
+    src, commit = _copy_source(tmp_path / "src")
     bin_dir = _venv(tmp_path / "venv")
     _run([bin_dir / "python", "-m", "pip", "install", "--no-deps", "--no-build-isolation",
           "--no-index", "-e", src], cwd=tmp_path)
     work = tmp_path / "work"
     work.mkdir()
-    _check_commands(bin_dir, work, src)
+    _check_commands(bin_dir, work, src, commit)  # the checkout's own commit, read live

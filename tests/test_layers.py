@@ -17,7 +17,8 @@ PACKAGE = ROOT / "design"
 FLOORS = {
     "design.errors": 0, "design.io": 0, "design.rig": 0, "design.numerics": 0,
     "design.formulas": 0,
-    "design.checkpoint": 0,
+    "design.checkpoint": 0, "design.vcs": 0,
+    "design._buildinfo": 0,  # the wheel's build step (setuptools); never imported at run time
     "design.physics": 1,
     "design.simulation": 2,
     "design.multibody": 2.5,

@@ -261,9 +261,10 @@ def provenance_lines(prov: dict) -> list[str]:
     """The report's provenance section: what produced it, readable and as JSON."""
     v = prov.get("versions") or {}
     inp = prov.get("inputs") or {}
+    commit = prov.get("git_commit") or "unknown (neither a checkout nor a wheel built from one)"
     L = ["## Provenance", "",
          f"- created {prov.get('created_utc')} by `{' '.join(map(str, prov.get('command') or []))}`",
-         f"- git commit {prov.get('git_commit') or 'unknown (not run from a checkout)'}; seed "
+         f"- git commit {commit}; seed "
          + ("none (no random numbers)" if prov.get("seed") is None else str(prov["seed"])),
          "- versions: " + ", ".join(f"{k} {val}" for k, val in v.items())]
     for key, val in inp.items():
