@@ -273,9 +273,9 @@ def _scan(args, rig, ex, model, room, room_param, bounds, patch, tols, root, lin
         res = environment_interval(rig, room_param, room[0], room[1], bounds=bounds,
                                    points=args.points, executor=ex, chunk_size=args.chunk_size or 8)
     else:
+        # args.span is None with --range (the bounds decide the scan)
         res = tolerance_interval(rig, args.param, span=args.span or DEFAULT_SPAN, bounds=bounds,
-                                 points=args.points,
-                                 patch=patch, executor=ex,
+                                 points=args.points, patch=patch, executor=ex,
                                  chunk_size=args.chunk_size or 8, model=model)
     if model is not None:
         c.echo(f"margin model: {model.describe()} (band along the scan: single-harmonic)")
