@@ -650,6 +650,28 @@ def gamma_intervals(mu, Omega0, zeta_s, zeta) -> IsolaIntervals:
     return _finish(prep, _folds_jobs([prep[4]])[0])
 
 
+def intervals_and_bands(ps) -> list[tuple[IsolaIntervals, tuple[float, float] | None]]:
+    """:func:`gamma_intervals` and :func:`isola_band` of several parameter sets at once.
+
+    Each set is analysed once, and the folds of all are solved in two batches: the
+    intervals', then the bands' of the sets whose γ lies in an inner interval (the others
+    have no inner curve: None). A tolerance scan's chunk takes a third of the time of the
+    point-by-point calls, which analysed each set up to three times.
+    """
+    ps = list(ps)
+    cells = [(p.mu, p.Omega0, p.zeta_s, p.zeta) for p in ps]
+    analysed = _analyse_many(cells) if cells else []
+    preps = [_prepare(*cl, an) for cl, an in zip(cells, analysed)]
+    ivs = [_finish(pr, fd) for pr, fd in zip(preps, _folds_jobs([pr[4] for pr in preps]))]
+    inside = [k for k, (p, iv) in enumerate(zip(ps, ivs)) if margin_of(p.gamma, iv.inner)[0] > 0]
+    folds = _folds_jobs([(analysed[k][1], analysed[k][2], [0.75 * ps[k].gamma]) for k in inside])
+    bands: list[tuple[float, float] | None] = [None] * len(ps)
+    for k, fd in zip(inside, folds):
+        cv = _widest_inner(_windows(fd[0]))
+        bands[k] = None if cv is None else (cv.Omega_lo, cv.Omega_hi)
+    return list(zip(ivs, bands))
+
+
 def _prepare(mu, Omega0, zeta_s, zeta, analysed=None):
     """Singular points, distinct singular γ, test γ per interval and the folds job."""
     sps, pieces, c = analysed if analysed is not None else _analyse(mu, Omega0, zeta_s, zeta)
@@ -849,12 +871,16 @@ def margin_and_gradient(p: Params, floor: float | None = None) -> tuple[float, d
 # The inner curve at a given γ: its band and how far below the main curve it lies
 # ----------------------------------------------------------------------------------------
 
-def _inner_curve(p: Params) -> DetachedCurve | None:
-    inner = [cv for cv in detached_curves(p) if cv.kind == "inner"]
+def _widest_inner(curves) -> DetachedCurve | None:
+    inner = [cv for cv in curves if cv.kind == "inner"]
     if not inner:
         return None
     # generically at most one inner curve exists at a time; if several, the widest
     return max(inner, key=lambda cv: cv.Omega_hi / cv.Omega_lo)
+
+
+def _inner_curve(p: Params) -> DetachedCurve | None:
+    return _widest_inner(detached_curves(p))
 
 
 def isola_band(p: Params) -> tuple[float, float] | None:

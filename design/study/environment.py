@@ -607,21 +607,31 @@ def _env_state(param: str, x: float, base: EnvState) -> EnvState:
 def evaluate_environment(rig: Rig, materials: DriftMaterials, box: EnvironmentBox, param: str,
                          x: float, base: EnvState) -> dict[str, Any]:
     """The isola at one value of a room variable: the keys of tolerance.evaluate_point."""
-    from .tolerance import default_param, evaluate_point
-
-    e = effective_rig(rig, _env_state(param, x, base), materials, reference=box.reference)
-    if e.slack:
-        return {"x": float(x), "valid": False, "why": "slack line", "margin": -math.inf,
-                "gamma": None, "inner": [], "band_hz": None}
-    canon = default_param(e.rig)
-    value = e.rig.attachment.stretch if canon == "attachment.stretch" else e.rig.attachment.free_length
-    out = evaluate_point(e.rig, canon, value)
-    out["x"] = float(x)
-    return out
+    return _evaluate_many([x], rig, materials, box, param, base)[0]
 
 
 def _evaluate_many(xs, rig, materials, box, param, base):
-    return [evaluate_environment(rig, materials, box, param, float(x), base) for x in xs]
+    """:func:`evaluate_environment` over a chunk of values, the rigs' isolas in one batch."""
+    from .inputs import rig_with
+    from .tolerance import invalid_point, isola_of_rigs
+
+    out, rigs, where = [], [], []
+    for x in map(float, xs):
+        e = effective_rig(rig, _env_state(param, x, base), materials, reference=box.reference)
+        if e.slack:
+            out.append(invalid_point(x, "slack line"))
+            continue
+        try:
+            r = rig_with(e.rig, {})  # validated, as a scan of a rig input
+        except InputError as err:
+            out.append(invalid_point(x, str(err)))
+            continue
+        rigs.append(r)
+        where.append(len(out))
+        out.append({"x": x})
+    for k, res in zip(where, isola_of_rigs(rigs)):
+        out[k] |= res
+    return out
 
 
 def environment_margin(rig: Rig, materials: DriftMaterials, box: EnvironmentBox, param: str,

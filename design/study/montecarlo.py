@@ -174,25 +174,25 @@ def evaluate_samples(X, rig: Rig, params: Sequence[str], verify=False) -> list[d
     ``verify``: False, True (:func:`quick_verify`) or a picklable callable ``rig -> bool``.
     The unit of work sent to executors: module-level, arguments picklable.
     """
-    from ..physics.isola import isola_band, margin
+    from .tolerance import isola_of_rigs
 
-    out = []
+    out: list[dict] = []
+    rigs, where = [], []  # the valid samples, their isolas evaluated in one batch
     for row in np.atleast_2d(np.asarray(X, dtype=float)):
         try:
             r = rig_with(rig, dict(zip(params, row)))
         except InputError:
             out.append({"valid": False, "margin": None, "band_hz": None, "verified": None})
             continue
-        rp = rig_params(r)
-        p = rp.dimensionless
-        m = float(margin(p))
-        band = isola_band(p) if m > 0 else None
-        rec = {"valid": True, "margin": m,
-               "band_hz": None if band is None else [band[0] * rp.f_s_hz, band[1] * rp.f_s_hz],
-               "verified": None}
+        rigs.append(r)
+        where.append(len(out))
+        out.append({})
+    for k, r, res in zip(where, rigs, isola_of_rigs(rigs)):
+        band = res["band_hz"]
+        out[k] = {"valid": True, "margin": res["margin"],
+                  "band_hz": None if band is None else list(band), "verified": None}
         if verify:
-            rec["verified"] = bool((quick_verify if verify is True else verify)(r))
-        out.append(rec)
+            out[k]["verified"] = bool((quick_verify if verify is True else verify)(r))
     return out
 
 

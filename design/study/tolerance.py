@@ -117,23 +117,29 @@ def evaluate_point(rig: Rig, param: str, x: float, model: MarginModel | None = N
     ``band_hz`` is the frequency range (Hz) of the inner detached curve, or None. ``model``
     (default: single-harmonic) gives the margin and the intervals (:class:`MarginModel`).
     """
-    from ..physics.isola import gamma_intervals, isola_band, margin
+    return evaluate_points([x], rig, param, model)[0]
 
-    try:
-        r = rig_with(rig, {param: x})
-    except InputError as err:
-        return {"x": float(x), "valid": False, "why": str(err), "margin": -math.inf,
-                "gamma": None, "inner": [], "band_hz": None}
-    if model is not None and model.converged:
-        return _evaluate_converged(r, x, model)
-    rp = rig_params(r)
-    p = rp.dimensionless
-    m = float(margin(p))
-    inner = [(float(a), float(b)) for a, b in gamma_intervals(p.mu, p.Omega0, p.zeta_s, p.zeta).inner]
-    band = isola_band(p) if m > 0 else None
-    band_hz = None if band is None else (float(band[0] * rp.f_s_hz), float(band[1] * rp.f_s_hz))
-    return {"x": float(x), "valid": True, "margin": m, "gamma": float(p.gamma), "inner": inner,
-            "band_hz": band_hz}
+
+def invalid_point(x: float, why: str) -> dict[str, Any]:
+    """A scan point where the rig is not valid (the keys of :func:`evaluate_point`)."""
+    return {"x": float(x), "valid": False, "why": why, "margin": -math.inf, "gamma": None,
+            "inner": [], "band_hz": None}
+
+
+def isola_of_rigs(rigs) -> list[dict[str, Any]]:
+    """The single-harmonic isola of each rig (keys of :func:`evaluate_point` but ``x``):
+    margin, γ, inner γ-intervals and band (Hz), all rigs' folds solved in one batch."""
+    from ..physics.isola import intervals_and_bands, margin_of
+
+    rps = [rig_params(r) for r in rigs]
+    out = []
+    for rp, (iv, band) in zip(rps, intervals_and_bands([rp.dimensionless for rp in rps])):
+        inner = [(float(a), float(b)) for a, b in iv.inner]
+        m, _ = margin_of(rp.gamma, inner)
+        out.append({"valid": True, "margin": float(m), "gamma": float(rp.gamma), "inner": inner,
+                    "band_hz": None if band is None else (float(band[0] * rp.f_s_hz),
+                                                          float(band[1] * rp.f_s_hz))})
+    return out
 
 
 def _evaluate_converged(r: Rig, x: float, model: MarginModel) -> dict[str, Any]:
@@ -153,8 +159,25 @@ def _evaluate_converged(r: Rig, x: float, model: MarginModel) -> dict[str, Any]:
 
 
 def evaluate_points(xs, rig: Rig, param: str, model: MarginModel | None = None) -> list[dict[str, Any]]:
-    """:func:`evaluate_point` over a chunk of values (the unit of work sent to executors)."""
-    return [evaluate_point(rig, param, float(x), model) for x in xs]
+    """:func:`evaluate_point` over a chunk of values (the unit of work sent to executors);
+    with the single-harmonic model in one batch (:func:`isola_of_rigs`)."""
+    out: list[dict[str, Any]] = []
+    rigs, where = [], []  # the single-harmonic ones, evaluated together below
+    for x in map(float, xs):
+        try:
+            r = rig_with(rig, {param: x})
+        except InputError as err:
+            out.append(invalid_point(x, str(err)))
+            continue
+        if model is not None and model.converged:
+            out.append(_evaluate_converged(r, x, model))
+            continue
+        rigs.append(r)
+        where.append(len(out))
+        out.append({"x": x})
+    for k, res in zip(where, isola_of_rigs(rigs)):
+        out[k] |= res
+    return out
 
 
 def margin_at(rig: Rig, param: str, x: float, model: MarginModel | None = None) -> float:
