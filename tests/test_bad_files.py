@@ -287,6 +287,13 @@ FIG3A = ["--mu", "0.2", "--Omega0", "0.2", "--zeta-s", "0.02", "--zeta", "0.03"]
     (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
       "--max-periods", "1000000000"], "--max-periods = 1000000000: must be an integer from 8 "
                                       "to 100000"),
+    # 10^12 samples asked numpy for 7 TiB of draws after the scan (a MemoryError traceback);
+    # a sample takes about 3 ms, one verified in Drake seconds
+    (["tolerance", str(TABLE3), "--points", "21", "--monte-carlo", "1000000000000", "--normal",
+      "stretch=1e-5"], "--monte-carlo = 1000000000000: must be an integer from 1 to 1000000"),
+    (["tolerance", str(TABLE3), "--points", "21", "--monte-carlo", "1001", "--verify",
+      "--normal", "stretch=1e-5"], "--monte-carlo = 1001: must be an integer from 1 to 1000 "
+                                   "(samples verified in Drake"),
 ])
 def test_huge_or_tiny_flag_values_are_one_line(tmp_path, capsys, argv, what):
     out = tmp_path / "o.json"

@@ -91,7 +91,8 @@ def add_arguments(p):
     c.add_balance(p)
     mc = p.add_argument_group("Monte Carlo")
     mc.add_argument("--monte-carlo", dest="monte_carlo", type=int, metavar="N",
-                    help="draw N rigs from the tolerances; probability that the isola exists")
+                    help="draw N rigs from the tolerances; probability that the isola exists "
+                         "(1-1000000; with --verify 1-1000)")
     mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     mc.add_argument("--tolerances", metavar="FILE.toml", help="tolerance distributions (TOML)")
     mc.add_argument("--normal", action="append", default=[], metavar="NAME=STD",
@@ -230,8 +231,10 @@ def _check(args, patch: float | None) -> None:
     if args.monte_carlo is None:
         c.check_unused(args, ("checkpoint",), "--monte-carlo N",
                        "only the Monte Carlo keeps a checkpoint")
-    if args.monte_carlo is not None and args.monte_carlo < 1:
-        raise InputError("--monte-carlo", args.monte_carlo, "must be a positive integer")
+    if args.monte_carlo is not None:
+        from ..study.montecarlo import check_samples
+
+        check_samples(args.monte_carlo, args.verify)
     c.check_seed(args.seed)
 
 

@@ -55,6 +55,11 @@ from .verify import verify_rig
 
 DISTRIBUTIONS = {"normal": ("std", "rel_std"), "uniform": ("half_width", "rel_half_width")}
 CI_METHODS = ("wilson", "clopper-pearson")
+# samples a study draws at most: a sample's margin takes about 3 ms (10^6: an hour on one
+# core), its quick Drake verification seconds (10^3: hours); 10^12 samples asked for 7 TiB
+# of draws (a MemoryError), 10^9 would have run for weeks
+MAX_SAMPLES = 1_000_000
+MAX_VERIFIED_SAMPLES = 1000
 
 
 @dataclass(frozen=True)
@@ -323,9 +328,19 @@ class _Tally:
         return out
 
 
-def _validate(n, confidence, ci, tolerances, chunk_size) -> None:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise InputError("--monte-carlo", n, "must be a positive integer (samples)")
+def check_samples(n, verify=False) -> int:
+    """--monte-carlo N: an integer from 1 to :data:`MAX_SAMPLES` (:data:`MAX_VERIFIED_SAMPLES`
+    when every sample is verified in Drake)."""
+    cap = MAX_VERIFIED_SAMPLES if verify else MAX_SAMPLES
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= cap:
+        raise InputError("--monte-carlo", n, f"must be an integer from 1 to {cap} (samples"
+                         + (" verified in Drake, seconds each)" if verify else
+                            f"; with --verify at most {MAX_VERIFIED_SAMPLES})"))
+    return int(n)
+
+
+def _validate(n, confidence, ci, tolerances, chunk_size, verify=False) -> None:
+    check_samples(n, verify)
     if not 0 < confidence < 1:
         raise InputError("--confidence", confidence, "must lie strictly between 0 and 1")
     if ci not in CI_METHODS:
@@ -372,7 +387,7 @@ def monte_carlo(rig: Rig, tolerances: Sequence[Tolerance], n: int, seed: int | N
         resumed from when the key matches. Left in place: the caller removes it
         (``result.checkpoint.remove()``) once the result is safely written.
     """
-    _validate(n, confidence, ci, tolerances, chunk_size)
+    _validate(n, confidence, ci, tolerances, chunk_size, bool(verify))
     X = draw_samples(tolerances, int(n), seed)
     params = [t.param for t in tolerances]
     if chunk_size is None:
