@@ -11,6 +11,7 @@ import pytest
 import design.io as io
 from design.cli import main
 from design.rig import MODELS_DIR
+from shared import SMALL
 
 TABLE3 = MODELS_DIR / "table3.toml"
 
@@ -180,16 +181,39 @@ def test_no_command_is_one_line(capsys):
     assert "give a command" in err and "propose" in err
 
 
+# every design variable from a range (no parts), each on a grid of 9 points
+RANGES = """
+[ranges]
+grid = 9
+container_diameter = [0.05, 0.1]
+line_diameter = [0.2e-3, 0.5e-3]
+line_modulus = 3e9
+line_strength = 6e8
+stretch = [0.1e-3, 1e-3]
+mass = [1e-3, 5e-3]
+tube_diameter = 0.008
+tube_length = 0.03
+"""
+
+
 @pytest.mark.parametrize("change, field", [
     (("count = 2\n", "count = 1000000\n"), "patch[0].count"),
     (("[[patch]]", "[attachment]\npairs = 1000\n\n[[patch]]"), "attachment.pairs"),
     (("[[patch]]", "[attachment]\ngravity = 1000.0\n\n[[patch]]"), "attachment.gravity"),
+    # each count within its cap, but the search enumerates every stack of them: six more
+    # patch lists of count 50 are 51^6 times the stacks, 10^12 designs (it ran for days)
+    (("[[tube]]", "".join(f'[[patch]]\nname = "p{i}"\nthickness = {11 + i}e-6\ncount = 50\n\n'
+                          for i in range(6)) + "[[tube]]"), "catalogue = 1900399082496: "
+     "1900399082496 combinations (2 containers x 3 lines x 158366590208 stretches"),
+    # a catalogue of four ranges: grid^4 designs (300: numpy asked for 60 GiB, a MemoryError
+    # traceback)
+    ((SMALL, RANGES.replace("grid = 9", "grid = 3000")), "ranges.grid = 3000: gives "
+     "81000000000000 combinations (3000 containers x 3000 lines x 3000 stretches"),
 ])
 def test_a_catalogue_beyond_the_rig_files_limits_is_one_line(tmp_path, capsys, change, field):
     # a rig file allows at most 100 pairs and 100 m/s²; a catalogue's stack counts are
-    # enumerated (10^6 patches ran the machine out of memory)
-    from shared import SMALL
-
+    # enumerated (10^6 patches ran the machine out of memory), and so are its designs: at
+    # most 10^6 of them
     assert change[0] in SMALL
     cat = tmp_path / "parts.toml"
     cat.write_text(SMALL.replace(*change, 1))

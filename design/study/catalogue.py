@@ -476,6 +476,38 @@ def _check_choices(parts: dict[str, list], rng: Ranges, source: str | None) -> N
                          source)
 
 
+# combinations a search enumerates at most (containers × lines × stretches × suspended
+# masses, before equal stretches and masses are merged): the shipped catalogue has 24 192;
+# 160 000 (ranges.grid = 20) take 1.5 min, 810 000 some 2.5 GB; ranges.grid = 300 asked for
+# 60 GiB (a MemoryError), six patch lists of count 50 enumerated 10^10 stacks for days
+MAX_DESIGNS = 1_000_000
+
+
+def _check_combinations(parts: dict[str, list], rng: Ranges, source: str | None) -> None:
+    """The number of designs the search would enumerate is at most :data:`MAX_DESIGNS`."""
+    def product(items):
+        return math.prod(x.count + 1 for x in items)
+
+    factors = {  # how many of each choice (a patch list: every stack of its counts)
+        "container": rng.grid if rng.container_diameter else len(parts["container"]),
+        "line": rng.grid if rng.line_diameter else len(parts["line"]),
+        "patch": rng.grid if rng.stretch else product(parts["patch"]) - 1,
+        "mass": rng.grid if rng.mass else (len(parts["tube"]) * len(parts["accelerometer"])
+                                           * product(parts["extra_mass"]))}
+    total = math.prod(factors.values())
+    if total <= MAX_DESIGNS:
+        return
+    ranged = any(getattr(rng, k) is not None
+                 for k in ("container_diameter", "line_diameter", "stretch", "mass"))
+    words = {"container": "containers", "line": "lines", "patch": "stretches",
+             "mass": "suspended masses"}
+    how = " x ".join(f"{v} {words[k]}" for k, v in factors.items())
+    raise InputError("ranges.grid" if ranged else "catalogue", rng.grid if ranged else total,
+                     ("gives " if ranged else "") + f"{total} combinations ({how}); at most "
+                     f"{MAX_DESIGNS} are searched: "
+                     "give fewer parts, lower counts or a coarser ranges.grid", source)
+
+
 def catalogue_from_dict(data: dict, *, name: str = "catalogue",
                         source: str | None = None) -> Catalogue:
     """Validate a parsed catalogue file (SI)."""
@@ -489,6 +521,7 @@ def catalogue_from_dict(data: dict, *, name: str = "catalogue",
     parts = _parts(data, mats, source)
     rng = _ranges(data, source)
     _check_choices(parts, rng, source)
+    _check_combinations(parts, rng, source)
     return Catalogue(name=nm, attachment=_attachment_defaults(data, source),
                      tolerances=_tolerances(data, source), limits=_limits(data, source),
                      containers=tuple(parts["container"]), lines=tuple(parts["line"]),
