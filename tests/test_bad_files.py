@@ -318,6 +318,17 @@ FIG3A = ["--mu", "0.2", "--Omega0", "0.2", "--zeta-s", "0.02", "--zeta", "0.03"]
     (["tolerance", str(TABLE3), "--points", "21", "--monte-carlo", "1001", "--verify",
       "--normal", "stretch=1e-5"], "--monte-carlo = 1001: must be an integer from 1 to 1000 "
                                    "(samples verified in Drake"),
+    # the region map's damping and axes: beyond the analysis's ranges the resultants
+    # overflowed (RuntimeWarnings, then a "numerical failure" line) or ran on cells the
+    # analysis does not handle (exit 0: ζ = 1000, μ up to 1e-300)
+    (["region", "--resolution", "6", "--workers", "1", "--zeta-s", "1e300"],
+     "--zeta-s = 1e+300: must lie between 0 and 100"),
+    (["region", "--resolution", "6", "--workers", "1", "--zeta", "1000"],
+     "--zeta = 1000.0: must lie between 0 and 100"),
+    (["region", "--resolution", "6", "--workers", "1", "--Omega0-max", "1e300"],
+     "--Omega0-max = 1e+300: must lie between 0.004 and 10000"),
+    (["region", "--resolution", "6", "--workers", "1", "--mu-max", "1e-300"],
+     "--mu-max = 1e-300: must lie between 4e-06 and 1000"),
 ])
 def test_huge_or_tiny_flag_values_are_one_line(tmp_path, capsys, argv, what):
     out = tmp_path / "o.json"
@@ -399,6 +410,8 @@ def test_an_animation_beyond_what_can_be_simulated_is_one_line_before_drake(tmp_
      "--span = 4.0", "needs a scan of a rig input without --range; --range sets the scan"),
     (["tolerance", str(TABLE3), "--points", "21", "--param", "hours", "--span", "3"],
      "--span = 3.0", "the room's hours is scanned over its own range"),
+    (["region", "--resolution", "6", "--workers", "1", "--lines", "5"], "--lines = 5",
+     "needs --harmonics H|auto"),
 ])
 def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, needs):
     # each was silently ignored (exit 0, and the result not what was asked for); "given" is

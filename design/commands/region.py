@@ -6,7 +6,10 @@ import os
 
 from . import _common as c
 from ..errors import InputError
+from ..formulas import DIMENSIONLESS_RANGES
 
+MAX_RESOLUTION = 2000
+DEFAULT_LINES = 12  # --lines with --harmonics when not given
 DEFAULT_ZETA = 0.001  # Fig. 2 is computed for small damping (Gatti [11]); see docs/isola.md
 
 HELP = "(Omega0, mu) map shaded where no inner detached curve exists for any gamma (Fig. 2)"
@@ -56,26 +59,48 @@ def add_arguments(p):
                    help="processes for the map (default: the number of cores; at most 4 "
                         "per core)")
     c.add_balance(p, law=False)
-    p.add_argument("--lines", type=int, default=12,
+    p.add_argument("--lines", type=int, default=None,
                    help="with --harmonics: rows and columns on which the converged boundary is "
-                        "marched (default 12 each)")
+                        f"marched (2-200; default {DEFAULT_LINES} each)")
     c.add_outputs(p)
+
+
+def _axis_range(name: str) -> tuple[float, float]:
+    """The axis maxima the map allows: its cells (the first at max/(2 resolution)) within the
+    range of ``name`` that the analysis handles (design.formulas.DIMENSIONLESS_RANGES)."""
+    lo, hi = DIMENSIONLESS_RANGES[name]
+    return float(f"{2 * MAX_RESOLUTION * lo:.6g}"), hi
 
 
 def _check_flags(args):
     """(ζ_s, ζ, Ω0 max, μ max, workers, H) from the flags, each checked (one line, exit 2)."""
     zs = c.number("--zeta-s", args.zeta_s, nonnegative=True)
     z = c.number("--zeta", args.zeta, nonnegative=True)
+    for flag, name, v in (("--zeta-s", "zeta_s", zs), ("--zeta", "zeta", z)):
+        if v > DIMENSIONLESS_RANGES[name][1]:
+            raise InputError(flag, v, f"must lie between 0 and {DIMENSIONLESS_RANGES[name][1]:g}, "
+                             "the range the analysis handles")
     if not (zs > 0 or z > 0):
         raise InputError("--zeta-s/--zeta", (zs, z), "at least one damping ratio must be positive")
-    if not 4 <= args.resolution <= 2000:
-        raise InputError("--resolution", args.resolution, "must be between 4 and 2000")
+    if not 4 <= args.resolution <= MAX_RESOLUTION:
+        raise InputError("--resolution", args.resolution, f"must be between 4 and {MAX_RESOLUTION}")
     omax = c.number("--Omega0-max", args.omega0_max, positive=True)
     mmax = c.number("--mu-max", args.mu_max, positive=True)
+    for flag, name, v in (("--Omega0-max", "Omega0", omax), ("--mu-max", "mu", mmax)):
+        lo, hi = _axis_range(name)
+        if not lo <= v <= hi:
+            raise InputError(flag, v, f"must lie between {lo:g} and {hi:g} (the map's {name} "
+                             f"from 0 to it; the analysis handles {name} "
+                             f"{DIMENSIONLESS_RANGES[name][0]:g} to {hi:g})")
     from ..study.executors import check_workers
 
     workers = check_workers(args.workers) or os.cpu_count() or 1
     H, _ = c.balance_options(args, rig=False)
+    if H is None:
+        c.check_unused(args, ("lines",), "--harmonics H|auto",
+                       "only the converged boundary is marched on lines")
+    if args.lines is None:
+        args.lines = DEFAULT_LINES
     if H is not None and not 2 <= args.lines <= 200:
         raise InputError("--lines", args.lines, "must be between 2 and 200")
     return zs, z, omax, mmax, workers, H
