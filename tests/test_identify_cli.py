@@ -123,6 +123,15 @@ def test_fit_never_writes_over_its_input(sweeps_csv, tmp_path, capsys):
     (["fit", TABLE3, "DATA", "--labels", "tea_leaves"], "--labels"),
     (["compare", TABLE3, "DATA", "--labels", "tea_leaves"], "--labels"),
     (["fit", TABLE3, "--jumps", "J", "--jump-sd", "0"], "positive"),
+    # a flag of another kind of data was silently ignored (exit 0)
+    (["fit", TABLE3, "DATA", "--jump-sd", "0.1"], "--jump-sd = 0.1: needs --jumps; the "
+                                                  "stepped-sine fit does not use it"),
+    (["fit", TABLE3, "--jumps", "J", "--loss", "huber"], "--loss = 'huber': needs DATA.csv"),
+    (["fit", TABLE3, "--jumps", "J", "--harmonics", "9"], "--harmonics = 9: needs DATA.csv"),
+    (["fit", TABLE3, "--ringdown", "J", "--params", "stretch"],
+     "--params = 'stretch': needs DATA.csv (stepped sines) or --jumps; the tap-test fit"),
+    (["fit", "--shaker", "S", "--seed", "3"], "--seed = 3: needs DATA.csv (stepped sines) or "
+                                              "--jumps; the bare-shaker fit (--shaker)"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(args, msg, sweeps_csv, tmp_path, capsys):
     args = [sweeps_csv if a == "DATA" else tmp_path / "x.csv" if a in ("J", "S") else a for a in args]

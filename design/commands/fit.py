@@ -57,29 +57,29 @@ def add_arguments(p):
     src.add_argument("--jumps", metavar="FILE.csv", help="jump frequencies")
     src.add_argument("--ringdown", metavar="FILE.csv", help="tap test: free decay of the tube")
     src.add_argument("--shaker", metavar="FILE.csv", help="bare-shaker stepped sine (no rig file)")
-    p.add_argument("--params", metavar="NAMES", default="stretch,attachment.damping",
+    p.add_argument("--params", metavar="NAMES",
                    help="inputs to fit, comma-separated (default stretch,attachment.damping)")
-    p.add_argument("--box", action="append", default=[], metavar="NAME=LO:HI",
+    p.add_argument("--box", action="append", metavar="NAME=LO:HI",
                    help="search box of an input, SI units (repeatable)")
     p.add_argument("--out", metavar="FILE.toml", help="write the fitted rig (shaker) file")
-    p.add_argument("--law", choices=("exact", "cubic"), default="exact",
+    p.add_argument("--law", choices=("exact", "cubic"),
                    help="the lines' force law of the model: exact (Eq. 3, as built; default) or "
                         "cubic (Eq. 4a, e.g. for data simulated with the cubic Eq. 1)")
-    p.add_argument("--labels", default="mhb", metavar="SOURCE",
+    p.add_argument("--labels", metavar="SOURCE",
                    help="stability labels of the model: mhb (monodromy of the multi-harmonic "
                         "orbit with --law, default), slow_flow, floquet, floquet_ns or "
                         "inner_curve:mhb (the converged balance's inner curve)")
-    p.add_argument("--harmonics", type=int, default=7, metavar="H",
+    p.add_argument("--harmonics", type=int, metavar="H",
                    help="odd harmonics of the multi-harmonic correction and labels (default 7)")
-    p.add_argument("--loss", choices=("soft_l1", "huber", "linear"), default="soft_l1",
+    p.add_argument("--loss", choices=("soft_l1", "huber", "linear"),
                    help="robust loss of the stepped-sine fit (default soft_l1)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the screen of the box (default 0)")
+    p.add_argument("--seed", type=int, help="seed of the screen of the box (default 0)")
     p.add_argument("--reference-temperature", dest="reference_c", type=float, metavar="C",
                    help="°C at which the fitted values hold (with a temperature_c column)")
     p.add_argument("--catalogue", metavar="FILE", help="parts and tolerances for the diagnosis")
-    p.add_argument("--jump-sd", dest="jump_sd", type=float, default=0.05, metavar="HZ",
+    p.add_argument("--jump-sd", dest="jump_sd", type=float, metavar="HZ",
                    help="with --jumps: uncertainty of a jump frequency without sd_hz (default 0.05)")
-    p.add_argument("--step", type=float, default=0.1, metavar="HZ",
+    p.add_argument("--step", type=float, metavar="HZ",
                    help="with --jumps: the sweeps' step (a jump is seen half a step late; 0 for "
                         "boundary frequencies; default 0.1)")
     sh = p.add_argument_group("bare shaker (--shaker)")
@@ -87,9 +87,40 @@ def add_arguments(p):
     sh.add_argument("--force", type=float, metavar="N", help="the force amplitude F, N")
     sh.add_argument("--base", metavar="SHAKER.toml", help="shaker file whose rating and test "
                     "force the fitted file keeps")
-    p.add_argument("--mass-sd", dest="mass_sd", type=float, default=0.0, metavar="KG",
+    p.add_argument("--mass-sd", dest="mass_sd", type=float, metavar="KG",
                    help="with --ringdown: standard uncertainty of the suspended mass, kg")
     c.add_outputs(p)
+
+
+# the flags of each kind of data (argparse default None: "given" is "not None"), with the
+# value a run that uses the flag takes when it is not given
+_FLAGS = {"params": ("--params", ("data", "jumps"), "stretch,attachment.damping"),
+          "box": ("--box", ("data", "jumps"), []),
+          "law": ("--law", ("data", "jumps"), "exact"),
+          "labels": ("--labels", ("data", "jumps"), "mhb"),
+          "seed": ("--seed", ("data", "jumps"), 0),
+          "harmonics": ("--harmonics", ("data",), 7),
+          "loss": ("--loss", ("data",), "soft_l1"),
+          "reference_c": ("--reference-temperature", ("data",), None),
+          "catalogue": ("--catalogue", ("data",), None),
+          "jump_sd": ("--jump-sd", ("jumps",), 0.05),
+          "step": ("--step", ("jumps",), 0.1),
+          "mass_sd": ("--mass-sd", ("ringdown",), 0.0)}
+_DATA = {"data": "DATA.csv (stepped sines)", "jumps": "--jumps", "ringdown": "--ringdown",
+         "shaker": "--shaker"}
+_FIT = {"data": "the stepped-sine fit", "jumps": "the jump fit", "ringdown": "the tap-test fit "
+        "(--ringdown)", "shaker": "the bare-shaker fit (--shaker)"}
+
+
+def _flags(args, mode: str) -> None:
+    """A flag of another kind of data is an error (it would be silently ignored); the others
+    get their defaults."""
+    for dest, (flag, modes, default) in _FLAGS.items():
+        if mode not in modes:
+            c.check_unused(args, {dest: flag}, " or ".join(_DATA[m] for m in modes),
+                           f"{_FIT[mode]} does not use it")
+        if getattr(args, dest) is None:
+            setattr(args, dest, list(default) if isinstance(default, list) else default)
 
 
 def _mode(args) -> str:
@@ -218,6 +249,7 @@ def run(args) -> int:
     from ..io import provenance, save_figure
 
     mode = _mode(args)
+    _flags(args, mode)
     c.check_outputs(args, "json", "plot", "out")  # --out: the fitted rig (or shaker) file
     c.check_seed(args.seed)
     if args.harmonics < 1 or args.harmonics % 2 == 0 or args.harmonics > 31:
