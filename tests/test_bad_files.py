@@ -412,6 +412,10 @@ def test_an_animation_beyond_what_can_be_simulated_is_one_line_before_drake(tmp_
      "--span = 3.0", "the room's hours is scanned over its own range"),
     (["region", "--resolution", "6", "--workers", "1", "--lines", "5"], "--lines = 5",
      "needs --harmonics H|auto"),
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+      "--no-progress", "--no-gravity"], "--no-gravity = True", "needs --model drake"),
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+      "--no-progress", "--label", "sweep"], "--label = 'sweep'", "needs --csv"),
 ])
 def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, needs):
     # each was silently ignored (exit 0, and the result not what was asked for); "given" is

@@ -39,6 +39,9 @@ examples:
   isola-rig sweep models/table3.toml --from 30 --to 35 --start a.json"""
 
 
+DEFAULT_LABEL = "sweep"  # --label with --csv when not given
+
+
 def add_arguments(p):
     c.add_rig(p)
     p.add_argument("--from", dest="f_from", type=float, required=True, metavar="HZ",
@@ -59,8 +62,8 @@ def add_arguments(p):
     p.add_argument("--csv", metavar="FILE",
                    help="write the steps as a measured-sweep CSV (sweep, f_hz, acc m/s², force_n, "
                         "phase_deg, settled; docs/measured-data.md), the format compare/fit read")
-    p.add_argument("--label", default="sweep",
-                   help="with --csv: the sweep's label in the file (default 'sweep')")
+    p.add_argument("--label",
+                   help=f"with --csv: the sweep's label in the file (default {DEFAULT_LABEL!r})")
     p.add_argument("--checkpoint", metavar="FILE",
                    help="checkpoint file (default: beside --json, else in the working folder)")
     p.add_argument("--model", choices=("drake", "lumped"), default="drake",
@@ -109,6 +112,13 @@ def _check_flags(args, freqs) -> None:
     if not (args.tol > 0 and args.tol < 0.1):
         raise InputError("--tol", args.tol, "must be between 0 and 0.1 (relative)")
     check_periods("--max-periods", args.max_periods, least=8)
+    if args.no_gravity and args.model == "lumped":
+        raise InputError("--no-gravity", True, "needs --model drake; the lumped Eq. (1) has no "
+                         "gravity, the flag would be ignored")
+    if not args.csv:
+        c.check_unused(args, ("label",), "--csv", "only the CSV file names the sweep")
+    if args.label is None:
+        args.label = DEFAULT_LABEL
     if args.csv:
         from ..study.measured import check_label
 
