@@ -416,6 +416,10 @@ def test_an_animation_beyond_what_can_be_simulated_is_one_line_before_drake(tmp_
       "--no-progress", "--no-gravity"], "--no-gravity = True", "needs --model drake"),
     (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
       "--no-progress", "--label", "sweep"], "--label = 'sweep'", "needs --csv"),
+    (["tolerance", str(TABLE3), "--points", "21", "--seed", "3"], "--seed = 3",
+     "needs --monte-carlo N"),
+    (["tolerance", str(TABLE3), "--points", "21", "--confidence", "0.9"], "--confidence = 0.9",
+     "needs --monte-carlo N"),
 ])
 def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, needs):
     # each was silently ignored (exit 0, and the result not what was asked for); "given" is

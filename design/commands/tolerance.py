@@ -93,15 +93,16 @@ def add_arguments(p):
     mc.add_argument("--monte-carlo", dest="monte_carlo", type=int, metavar="N",
                     help="draw N rigs from the tolerances; probability that the isola exists "
                          "(1-1000000; with --verify 1-1000)")
-    mc.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    mc.add_argument("--seed", type=int, help="random seed (default 0)")
     mc.add_argument("--tolerances", metavar="FILE.toml", help="tolerance distributions (TOML)")
     mc.add_argument("--normal", action="append", default=[], metavar="NAME=STD",
                     help="normal tolerance, SI or P%% (repeatable)")
     mc.add_argument("--uniform", action="append", default=[], metavar="NAME=HALF_WIDTH",
                     help="uniform tolerance, SI or P%% (repeatable)")
-    mc.add_argument("--ci", choices=("wilson", "clopper-pearson"), default="wilson",
+    mc.add_argument("--ci", choices=("wilson", "clopper-pearson"),
                     help="confidence interval of the probability (default wilson)")
-    mc.add_argument("--confidence", type=float, default=0.95, help="confidence level (default 0.95)")
+    mc.add_argument("--confidence", type=float,
+                    help="confidence level, strictly between 0 and 1 (default 0.95)")
     mc.add_argument("--verify", action="store_true",
                     help="also verify every sample in Drake (design.study.verify, quick check; "
                          "seconds a sample)")
@@ -231,6 +232,13 @@ def _check(args, patch: float | None) -> None:
     if args.monte_carlo is None:
         c.check_unused(args, ("checkpoint",), "--monte-carlo N",
                        "only the Monte Carlo keeps a checkpoint")
+        c.check_unused(args, ("seed", "ci", "confidence"), "--monte-carlo N",
+                       "only the Monte Carlo draws samples")
+    for dest, default in (("seed", 0), ("ci", "wilson"), ("confidence", 0.95)):
+        if getattr(args, dest) is None:
+            setattr(args, dest, default)
+    if not 0 < args.confidence < 1:  # before the scan, not after it
+        raise InputError("--confidence", args.confidence, "must lie strictly between 0 and 1")
     if args.monte_carlo is not None:
         from ..study.montecarlo import check_samples
 
