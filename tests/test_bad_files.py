@@ -11,6 +11,7 @@ import pytest
 import design.io as io
 from design.cli import main
 from design.rig import MODELS_DIR
+from shared import SMALL
 
 TABLE3 = MODELS_DIR / "table3.toml"
 
@@ -180,16 +181,39 @@ def test_no_command_is_one_line(capsys):
     assert "give a command" in err and "propose" in err
 
 
+# every design variable from a range (no parts), each on a grid of 9 points
+RANGES = """
+[ranges]
+grid = 9
+container_diameter = [0.05, 0.1]
+line_diameter = [0.2e-3, 0.5e-3]
+line_modulus = 3e9
+line_strength = 6e8
+stretch = [0.1e-3, 1e-3]
+mass = [1e-3, 5e-3]
+tube_diameter = 0.008
+tube_length = 0.03
+"""
+
+
 @pytest.mark.parametrize("change, field", [
     (("count = 2\n", "count = 1000000\n"), "patch[0].count"),
     (("[[patch]]", "[attachment]\npairs = 1000\n\n[[patch]]"), "attachment.pairs"),
     (("[[patch]]", "[attachment]\ngravity = 1000.0\n\n[[patch]]"), "attachment.gravity"),
+    # each count within its cap, but the search enumerates every stack of them: six more
+    # patch lists of count 50 are 51^6 times the stacks, 10^12 designs (it ran for days)
+    (("[[tube]]", "".join(f'[[patch]]\nname = "p{i}"\nthickness = {11 + i}e-6\ncount = 50\n\n'
+                          for i in range(6)) + "[[tube]]"), "catalogue = 1900399082496: "
+     "1900399082496 combinations (2 containers x 3 lines x 158366590208 stretches"),
+    # a catalogue of four ranges: grid^4 designs (300: numpy asked for 60 GiB, a MemoryError
+    # traceback)
+    ((SMALL, RANGES.replace("grid = 9", "grid = 3000")), "ranges.grid = 3000: gives "
+     "81000000000000 combinations (3000 containers x 3000 lines x 3000 stretches"),
 ])
 def test_a_catalogue_beyond_the_rig_files_limits_is_one_line(tmp_path, capsys, change, field):
     # a rig file allows at most 100 pairs and 100 m/s²; a catalogue's stack counts are
-    # enumerated (10^6 patches ran the machine out of memory)
-    from shared import SMALL
-
+    # enumerated (10^6 patches ran the machine out of memory), and so are its designs: at
+    # most 10^6 of them
     assert change[0] in SMALL
     cat = tmp_path / "parts.toml"
     cat.write_text(SMALL.replace(*change, 1))
@@ -287,6 +311,24 @@ FIG3A = ["--mu", "0.2", "--Omega0", "0.2", "--zeta-s", "0.02", "--zeta", "0.03"]
     (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
       "--max-periods", "1000000000"], "--max-periods = 1000000000: must be an integer from 8 "
                                       "to 100000"),
+    # 10^12 samples asked numpy for 7 TiB of draws after the scan (a MemoryError traceback);
+    # a sample takes about 3 ms, one verified in Drake seconds
+    (["tolerance", str(TABLE3), "--points", "21", "--monte-carlo", "1000000000000", "--normal",
+      "stretch=1e-5"], "--monte-carlo = 1000000000000: must be an integer from 1 to 1000000"),
+    (["tolerance", str(TABLE3), "--points", "21", "--monte-carlo", "1001", "--verify",
+      "--normal", "stretch=1e-5"], "--monte-carlo = 1001: must be an integer from 1 to 1000 "
+                                   "(samples verified in Drake"),
+    # the region map's damping and axes: beyond the analysis's ranges the resultants
+    # overflowed (RuntimeWarnings, then a "numerical failure" line) or ran on cells the
+    # analysis does not handle (exit 0: ζ = 1000, μ up to 1e-300)
+    (["region", "--resolution", "6", "--workers", "1", "--zeta-s", "1e300"],
+     "--zeta-s = 1e+300: must lie between 0 and 100"),
+    (["region", "--resolution", "6", "--workers", "1", "--zeta", "1000"],
+     "--zeta = 1000.0: must lie between 0 and 100"),
+    (["region", "--resolution", "6", "--workers", "1", "--Omega0-max", "1e300"],
+     "--Omega0-max = 1e+300: must lie between 0.004 and 10000"),
+    (["region", "--resolution", "6", "--workers", "1", "--mu-max", "1e-300"],
+     "--mu-max = 1e-300: must lie between 4e-06 and 1000"),
 ])
 def test_huge_or_tiny_flag_values_are_one_line(tmp_path, capsys, argv, what):
     out = tmp_path / "o.json"
@@ -368,6 +410,16 @@ def test_an_animation_beyond_what_can_be_simulated_is_one_line_before_drake(tmp_
      "--span = 4.0", "needs a scan of a rig input without --range; --range sets the scan"),
     (["tolerance", str(TABLE3), "--points", "21", "--param", "hours", "--span", "3"],
      "--span = 3.0", "the room's hours is scanned over its own range"),
+    (["region", "--resolution", "6", "--workers", "1", "--lines", "5"], "--lines = 5",
+     "needs --harmonics H|auto"),
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+      "--no-progress", "--no-gravity"], "--no-gravity = True", "needs --model drake"),
+    (["sweep", str(TABLE3), "--model", "lumped", "--from", "29", "--to", "28.5",
+      "--no-progress", "--label", "sweep"], "--label = 'sweep'", "needs --csv"),
+    (["tolerance", str(TABLE3), "--points", "21", "--seed", "3"], "--seed = 3",
+     "needs --monte-carlo N"),
+    (["tolerance", str(TABLE3), "--points", "21", "--confidence", "0.9"], "--confidence = 0.9",
+     "needs --monte-carlo N"),
 ])
 def test_a_flag_the_run_would_ignore_is_one_line(tmp_path, capsys, argv, flag, needs):
     # each was silently ignored (exit 0, and the result not what was asked for); "given" is
