@@ -55,9 +55,9 @@ from .verify import verify_rig
 
 DISTRIBUTIONS = {"normal": ("std", "rel_std"), "uniform": ("half_width", "rel_half_width")}
 CI_METHODS = ("wilson", "clopper-pearson")
-# samples a study draws at most: a sample's margin takes about 3 ms (10^6: an hour on one
-# core), its quick Drake verification seconds (10^3: hours); 10^12 samples asked for 7 TiB
-# of draws (a MemoryError), 10^9 would have run for weeks
+# samples a study draws at most: a sample's margin takes about 1.5 ms (10^6: half an hour
+# on one core), its quick Drake verification seconds (10^3: hours); 10^12 samples asked for
+# 7 TiB of draws (a MemoryError), 10^9 would have run for weeks
 MAX_SAMPLES = 1_000_000
 MAX_VERIFIED_SAMPLES = 1000
 
