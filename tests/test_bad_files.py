@@ -377,6 +377,9 @@ def test_more_scan_points_than_the_cap_is_one_line(tmp_path, capsys):
     # sweep's 100000 periods (3571 s at 28 Hz)
     (["--f-hz", "28", "--settle", "1e6"], "--settle = 1000000.0: must be at most 3571 s "
                                           "(100000 periods of the drive at 28 Hz)"),
+    # a playback 1e300 times slower put the frames at time indices of 1e300
+    (["--f-hz", "28", "--slowdown", "1e300"], "--slowdown = 1e+300: must lie between 0.1 and "
+                                              "10000"),
 ])
 def test_an_animation_beyond_what_can_be_simulated_is_one_line_before_drake(tmp_path, capsys,
                                                                            argv, what):
@@ -400,6 +403,10 @@ def test_an_animation_beyond_what_can_be_simulated_is_one_line_before_drake(tmp_
      "--Omega-min = 0.5", "needs dimensionless input (--mu --Omega0"),
     (["frc", str(TABLE3), "--points", "50", "--no-floquet", "--Omega-max", "1.8"],
      "--Omega-max = 1.8", "with a rig file give --fmin/--fmax (Hz)"),
+    # a progress line of a study that does not run
+    (["tolerance", str(TABLE3), "--points", "21", "--progress", "5"],
+     "--progress = 5.0", "needs --monte-carlo N; only the Monte Carlo prints progress lines"),
+    (["propose", "--top", "1", "--progress", "5"], "--progress = 5.0", "needs --verify"),
     # the margins of other inputs than the stretch are not counted in patches
     (["tolerance", str(TABLE3), "--points", "21", "--param", "force", "--patch", "0.05"],
      "--patch = 0.05", "needs --param stretch"),

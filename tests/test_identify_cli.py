@@ -128,6 +128,8 @@ def test_fit_never_writes_over_its_input(sweeps_csv, tmp_path, capsys):
                                                   "stepped-sine fit does not use it"),
     (["fit", TABLE3, "--jumps", "J", "--loss", "huber"], "--loss = 'huber': needs DATA.csv"),
     (["fit", TABLE3, "--jumps", "J", "--harmonics", "9"], "--harmonics = 9: needs DATA.csv"),
+    (["fit", TABLE3, "--jumps", "J", "--labels", "slow_flow", "--law", "cubic"],
+     "--law = 'cubic': needs --labels mhb with --jumps; the jump fit's --labels slow_flow"),
     (["fit", TABLE3, "--ringdown", "J", "--params", "stretch"],
      "--params = 'stretch': needs DATA.csv (stepped sines) or --jumps; the tap-test fit"),
     (["fit", "--shaker", "S", "--seed", "3"], "--seed = 3: needs DATA.csv (stepped sines) or "

@@ -246,6 +246,9 @@ def terminate_as_interrupt():
         signal.signal(signal.SIGTERM, old)
 
 
+PROGRESS_S = 10.0  # a long study's progress line, every so many seconds
+
+
 def add_study_options(parser, what: str) -> None:
     """--workers, --dask, --checkpoint, --progress (study commands)."""
     g = parser.add_argument_group(f"where {what} run, checkpoints, progress")
@@ -256,8 +259,9 @@ def add_study_options(parser, what: str) -> None:
     g.add_argument("--checkpoint", metavar="DIR",
                    help="folder for the study's checkpoint (default: beside the output, "
                         "FILE.checkpoint/; else .isola-checkpoints/ here)")
-    g.add_argument("--progress", metavar="S", type=float, default=10.0,
-                   help="a progress line on stderr every S seconds (default 10; 0: none)")
+    g.add_argument("--progress", metavar="S", type=float, default=None,
+                   help=f"a progress line on stderr every S seconds (default {PROGRESS_S:g}; "
+                        "0: none)")
 
 
 def study_checkpoint_root(args, output) -> tuple[Path, bool]:
@@ -290,6 +294,9 @@ def interrupted(command: str, exc: KeyboardInterrupt, root: Path) -> int:
 
 
 def check_progress(args) -> float:
+    """--progress in s (default :data:`PROGRESS_S`), checked."""
+    if args.progress is None:
+        args.progress = PROGRESS_S
     if not math.isfinite(args.progress) or args.progress < 0:
         raise InputError("--progress", args.progress, "must be zero (none) or a positive "
                          "number of seconds")

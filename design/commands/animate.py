@@ -22,6 +22,9 @@ example: isola-rig animate models/table3.toml --f-hz 30 --out rig30.html"""
 # periods an animation records: 1000 periods at the default frame rate are already a page
 # of tens of MB
 MAX_PERIODS = 1000
+# playback: 10^4 plays 3 periods at 30 Hz in 17 minutes, and 0.1 ten times faster than real
+# time (a slow rig's few hertz); beyond either the page's timeline is of no use
+SLOWDOWN_RANGE = (0.1, 1e4)
 
 
 def add_arguments(p):
@@ -32,7 +35,7 @@ def add_arguments(p):
     p.add_argument("--out", metavar="FILE.html", required=True, help="the HTML page to write")
     p.add_argument("--periods", type=int, default=3, help="periods recorded (default 3)")
     p.add_argument("--slowdown", type=float, default=50.0,
-                   help="playback this many times slower than real time (default 50)")
+                   help="playback this many times slower than real time (0.1-10000; default 50)")
     p.add_argument("--settle", type=float, default=None,
                    help="time simulated before recording, s (default: 5 decay times)")
     p.add_argument("--tension-only", action="store_true",
@@ -56,7 +59,10 @@ def run(args) -> int:
     if not 1 <= args.periods <= MAX_PERIODS:
         raise InputError("--periods", args.periods, f"must be an integer from 1 to {MAX_PERIODS} "
                          "(the page holds every frame)")
-    c.number("--slowdown", args.slowdown, positive=True)
+    lo, hi = SLOWDOWN_RANGE
+    if not lo <= c.number("--slowdown", args.slowdown, positive=True) <= hi:
+        raise InputError("--slowdown", args.slowdown, f"must lie between {lo:g} and {hi:g} "
+                         "(times slower than real time)")
     if args.settle is not None:
         c.number("--settle", args.settle, nonnegative=True)
     rig = load_rig(args.rig)

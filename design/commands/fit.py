@@ -115,6 +115,10 @@ _FIT = {"data": "the stepped-sine fit", "jumps": "the jump fit", "ringdown": "th
 def _flags(args, mode: str) -> None:
     """A flag of another kind of data is an error (it would be silently ignored); the others
     get their defaults."""
+    if mode == "jumps" and args.labels not in (None, "mhb"):
+        # the jump fit's model is the labels' boundaries alone: only mhb takes the law
+        c.check_unused(args, ("law",), "--labels mhb with --jumps",
+                       f"the jump fit's --labels {args.labels} does not use the law")
     for dest, (flag, modes, default) in _FLAGS.items():
         if mode not in modes:
             c.check_unused(args, {dest: flag}, " or ".join(_DATA[m] for m in modes),

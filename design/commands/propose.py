@@ -208,7 +208,7 @@ def _check(args):
     if args.top is None or not 1 <= args.top <= 50:
         raise InputError("--top", args.top, "must be an integer from 1 to 50")
     if not args.verify:
-        c.check_unused(args, ("workers", "dask", "checkpoint"), "--verify",
+        c.check_unused(args, ("workers", "dask", "checkpoint", "progress"), "--verify",
                        "it says where and how the Drake checks run")
     check_workers(args.workers)
     c.check_outputs(args, "json")

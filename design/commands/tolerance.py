@@ -234,6 +234,8 @@ def _check(args, patch: float | None) -> None:
                        "only the Monte Carlo keeps a checkpoint")
         c.check_unused(args, ("seed", "ci", "confidence"), "--monte-carlo N",
                        "only the Monte Carlo draws samples")
+        c.check_unused(args, ("progress",), "--monte-carlo N",
+                       "only the Monte Carlo prints progress lines")
     for dest, default in (("seed", 0), ("ci", "wilson"), ("confidence", 0.95)):
         if getattr(args, dest) is None:
             setattr(args, dest, default)
