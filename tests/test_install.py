@@ -37,6 +37,25 @@ def test_packages_listed_in_pyproject_are_the_folders_of_design():
     assert listed - folders == {"design.data", "design.models"}
 
 
+def test_the_build_step_runs_where_the_package_cannot_be_imported(monkeypatch):
+    """pip's isolated build of `pip install -e .` loads pyproject's build_py from its file
+    while `design` is not importable. The build step imported design.vcs, and a fresh
+    editable install failed (ModuleNotFoundError); it now loads vcs.py from its file."""
+    import importlib.util
+
+    monkeypatch.setitem(sys.modules, "design", None)  # `import design...` now fails
+    with pytest.raises(ImportError):
+        import design.vcs  # noqa: F401
+    spec = importlib.util.spec_from_file_location("design._buildinfo",
+                                                  ROOT / "design" / "_buildinfo.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    vcs = mod._vcs()
+    assert vcs.COMMIT_FILE == "_commit.txt"
+    commit = vcs.checkout_commit(ROOT / "design")  # a clone: its commit; an sdist: None
+    assert commit is None or len(commit.removesuffix("-dirty")) == 40
+
+
 def test_models_dir_holds_the_model_files_and_the_paper_rigs():
     for name in MODEL_FILES:
         assert (MODELS_DIR / name).is_file(), name
