@@ -7,6 +7,8 @@ Baselines, measured in the same run:
   each is bracketed to 1e-6 relative. (The exact method resolves the ends to ~1e-13; the
   baseline's tolerance is far looser, so the ratio understates the gain.)
 * region map: the same brute force per cell, timed on a few cells and scaled to the grid.
+* tolerance scan and Monte Carlo (Table 3 rig, one process): the same values evaluated one
+  at a time, each a batch of one (the chunk's batch shares the folds' Newton iterations).
 """
 
 from __future__ import annotations
@@ -101,4 +103,42 @@ def run(quick: bool) -> list[Figure]:
                        per_cell * n * n / workers,
                        f"extrapolated from {len(cells)} cells; {rm.exists.mean() * 100:.1f} % of "
                        f"the map has an inner curve"))
+    figs += _scans(quick)
+    return figs
+
+
+def _scans(quick: bool) -> list[Figure]:
+    """The stretch's tolerance interval and a Monte Carlo of it, batched against one by one."""
+    from ..physics.isola import _cached_intervals
+    from ..rig import paper_rig
+    from ..study.montecarlo import draw_samples, evaluate_samples, make_tolerance, monte_carlo
+    from ..study.tolerance import evaluate_points, tolerance_interval
+
+    rig = paper_rig("table3")
+    reps = 1 if quick else 3
+
+    def scan():
+        _cached_intervals.cache_clear()  # the ends' refinement would reuse the last run's
+        return tolerance_interval(rig, "stretch")
+
+    res = scan()  # and the imports done before the timing
+    t_scan = best_of(scan, reps)
+    xs = [s["x"] for s in res.scan]
+    t_one = best_of(lambda: [evaluate_points([x], rig, res.param) for x in xs], reps)
+    t_chunks = best_of(lambda: [evaluate_points(xs[k:k + 8], rig, res.param)
+                                for k in range(0, len(xs), 8)], reps)
+    lo, hi = res.interval
+    figs = [Figure(f"tolerance: stretch interval of Table 3 ({len(xs)} points + ends)", t_scan,
+                   None, "its points one at a time", t_one,
+                   f"{lo * 1e3:.4g} .. {hi * 1e3:.4g} mm; the points alone in chunks of 8: "
+                   f"{t_chunks:.3g} s")]
+    n = 200 if quick else 2000
+    tol = [make_tolerance(rig, "stretch", "normal", width=0.03e-3)]
+    mc = monte_carlo(rig, tol, n, seed=1)  # and scipy.stats imported before the timing
+    t_mc = best_of(lambda: monte_carlo(rig, tol, n, seed=1), reps)
+    X = draw_samples(tol, n, 1)
+    t_mc1 = best_of(lambda: [evaluate_samples(row, rig, [tol[0].param]) for row in X], reps)
+    figs.append(Figure(f"Monte Carlo, {n} samples of the stretch (Table 3), one process",
+                       t_mc, None, "its samples one at a time", t_mc1,
+                       f"P(isola) = {mc.probability:.4g}"))
     return figs
