@@ -378,6 +378,33 @@ def test_region_map_executor_gives_the_same_map():
     assert np.array_equal(np.nan_to_num(a.width), np.nan_to_num(b.width))
 
 
+def test_batched_intervals_and_bands_equal_single_calls():
+    """gamma_intervals_many and intervals_and_bands (the scans' and screen's batches) against
+    gamma_intervals and isola_band one at a time: cells with none, one and two inner
+    intervals, γ inside and outside them."""
+    cells = [(mu, O0, zs, z) for mu in (0.05, 0.2, 0.4) for O0 in (0.15, 0.2, 0.35, 0.6)
+             for zs, z in ((0.02, 0.03), (0.001, 0.001))]
+    batch = isola.gamma_intervals_many(cells)
+    kinds = set()
+    for cl, iv in zip(cells, batch):
+        one = isola.gamma_intervals(*cl)
+        kinds.add(len(one.inner))
+        assert len(iv.inner) == len(one.inner) and len(iv.outer) == len(one.outer)
+        for a, b in zip(iv.inner + iv.outer, one.inner + one.outer):
+            assert a == pytest.approx(b, rel=1e-12)
+    assert {0, 1} <= kinds
+    ps = [Params(mu, O0, g, zs, z) for (mu, O0, zs, z) in cells for g in (0.005, 0.022, 0.05)]
+    bands = 0
+    for p, (iv, band) in zip(ps, isola.intervals_and_bands(ps)):
+        assert len(iv.inner) == len(isola.gamma_intervals(p.mu, p.Omega0, p.zeta_s, p.zeta).inner)
+        one = isola.isola_band(p) if isola.margin(p) > 0 else None
+        assert (band is None) == (one is None)
+        if band is not None:
+            bands += 1
+            assert band == pytest.approx(one, rel=1e-12)
+    assert bands >= 3
+
+
 def test_region_map_batch_equals_single_cells():
     """The batched row (arrays, vectorised folds) gives the same intervals as single calls."""
     O = np.linspace(0.1, 0.9, 7)

@@ -119,7 +119,7 @@ def test_screen_within_its_bounds(default_space, shaker):
     for i in near:
         m, _ = isola.margin_of(x["gamma"][i], isola.inner_intervals(x["mu"][i], x["Omega0"][i],
                                                               x["zeta_s"][i], x["zeta"][i]))
-        assert sc2.margin[i] == m
+        assert sc2.margin[i] == pytest.approx(m, rel=1e-12)  # batched: equal to rounding
     assert np.array_equal(sc2.margin[~asked], sc.margin[~asked])
     assert sc2.calls == sc.calls + near.size
 

@@ -650,6 +650,19 @@ def gamma_intervals(mu, Omega0, zeta_s, zeta) -> IsolaIntervals:
     return _finish(prep, _folds_jobs([prep[4]])[0])
 
 
+def gamma_intervals_many(cells) -> list[IsolaIntervals]:
+    """:func:`gamma_intervals` of several (μ, Ω0, ζ_s, ζ) at once, the folds of all solved in
+    one batch (equal to the one-by-one values to rounding)."""
+    return _intervals_many(cells)[0]
+
+
+def _intervals_many(cells):
+    cells = [tuple(float(v) for v in cl) for cl in cells]
+    analysed = _analyse_many(cells) if cells else []
+    preps = [_prepare(*cl, an) for cl, an in zip(cells, analysed)]
+    return [_finish(pr, fd) for pr, fd in zip(preps, _folds_jobs([pr[4] for pr in preps]))], analysed
+
+
 def intervals_and_bands(ps) -> list[tuple[IsolaIntervals, tuple[float, float] | None]]:
     """:func:`gamma_intervals` and :func:`isola_band` of several parameter sets at once.
 
@@ -659,10 +672,7 @@ def intervals_and_bands(ps) -> list[tuple[IsolaIntervals, tuple[float, float] | 
     point-by-point calls, which analysed each set up to three times.
     """
     ps = list(ps)
-    cells = [(p.mu, p.Omega0, p.zeta_s, p.zeta) for p in ps]
-    analysed = _analyse_many(cells) if cells else []
-    preps = [_prepare(*cl, an) for cl, an in zip(cells, analysed)]
-    ivs = [_finish(pr, fd) for pr, fd in zip(preps, _folds_jobs([pr[4] for pr in preps]))]
+    ivs, analysed = _intervals_many([(p.mu, p.Omega0, p.zeta_s, p.zeta) for p in ps])
     inside = [k for k, (p, iv) in enumerate(zip(ps, ivs)) if margin_of(p.gamma, iv.inner)[0] > 0]
     folds = _folds_jobs([(analysed[k][1], analysed[k][2], [0.75 * ps[k].gamma]) for k in inside])
     bands: list[tuple[float, float] | None] = [None] * len(ps)

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..physics.isola import (cached_gamma_intervals, inner_intervals, margin_of,
+from ..physics.isola import (cached_gamma_intervals, gamma_intervals_many, margin_of,
                              singular_gamma_gradient)
 from .catalogue import Catalogue, ShakerSpec
 from .design_space import Space
@@ -223,8 +223,10 @@ def screen_margins(space: Space, cat: Catalogue, shaker: ShakerSpec,
         _interpolate(out, hub.nodes, sel, lnO, np.log(x["gamma"][sel]), shift)
         out.calls += hub.calls
     if exact is not None:
-        for i in np.flatnonzero(out.need & exact):
-            out.margin[i], _ = margin_of(float(x["gamma"][i]), inner_intervals(
-                x["mu"][i], x["Omega0"][i], x["zeta_s"][i], x["zeta"][i]))
-            out.calls += 1
+        idx = np.flatnonzero(out.need & exact)
+        ivs = gamma_intervals_many([(x["mu"][i], x["Omega0"][i], x["zeta_s"][i], x["zeta"][i])
+                                    for i in idx])
+        for i, iv in zip(idx, ivs):
+            out.margin[i], _ = margin_of(float(x["gamma"][i]), iv.inner)
+        out.calls += idx.size
     return out
