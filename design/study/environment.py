@@ -613,25 +613,18 @@ def evaluate_environment(rig: Rig, materials: DriftMaterials, box: EnvironmentBo
 def _evaluate_many(xs, rig, materials, box, param, base):
     """:func:`evaluate_environment` over a chunk of values, the rigs' isolas in one batch."""
     from .inputs import rig_with
-    from .tolerance import invalid_point, isola_of_rigs
+    from .tolerance import invalid_point, isola_of_each
 
-    out, rigs, where = [], [], []
-    for x in map(float, xs):
+    def rig_of(x):
         e = effective_rig(rig, _env_state(param, x, base), materials, reference=box.reference)
         if e.slack:
-            out.append(invalid_point(x, "slack line"))
-            continue
+            return invalid_point(x, "slack line")
         try:
-            r = rig_with(e.rig, {})  # validated, as a scan of a rig input
+            return rig_with(e.rig, {})  # validated, as a scan of a rig input
         except InputError as err:
-            out.append(invalid_point(x, str(err)))
-            continue
-        rigs.append(r)
-        where.append(len(out))
-        out.append({"x": x})
-    for k, res in zip(where, isola_of_rigs(rigs)):
-        out[k] |= res
-    return out
+            return invalid_point(x, str(err))
+
+    return isola_of_each(map(float, xs), rig_of)
 
 
 def environment_margin(rig: Rig, materials: DriftMaterials, box: EnvironmentBox, param: str,

@@ -160,17 +160,27 @@ def _evaluate_converged(r: Rig, x: float, model: MarginModel) -> dict[str, Any]:
 
 def evaluate_points(xs, rig: Rig, param: str, model: MarginModel | None = None) -> list[dict[str, Any]]:
     """:func:`evaluate_point` over a chunk of values (the unit of work sent to executors);
-    with the single-harmonic model in one batch (:func:`isola_of_rigs`)."""
-    out: list[dict[str, Any]] = []
-    rigs, where = [], []  # the single-harmonic ones, evaluated together below
-    for x in map(float, xs):
+    with the single-harmonic model in one batch (:func:`isola_of_each`)."""
+    def rig_of(x):
         try:
             r = rig_with(rig, {param: x})
         except InputError as err:
-            out.append(invalid_point(x, str(err)))
-            continue
-        if model is not None and model.converged:
-            out.append(_evaluate_converged(r, x, model))
+            return invalid_point(x, str(err))
+        return _evaluate_converged(r, x, model) if model is not None and model.converged else r
+
+    return isola_of_each(map(float, xs), rig_of)
+
+
+def isola_of_each(values, rig_of) -> list[dict[str, Any]]:
+    """The scan records of ``values``: ``rig_of(x)`` is the rig at x, or the point's whole
+    record (a dict: an invalid rig, or one evaluated otherwise). The rigs' isolas are
+    evaluated together (:func:`isola_of_rigs`) and recorded as {"x": x, ...}."""
+    out: list[dict[str, Any]] = []
+    rigs, where = [], []
+    for x in values:
+        r = rig_of(x)
+        if isinstance(r, dict):
+            out.append(r)
             continue
         rigs.append(r)
         where.append(len(out))
