@@ -19,7 +19,9 @@ to both ends (shown in mm, g, ...; for the stretch also in patch thicknesses, --
 the isola's frequency band (Hz) along the way. The scan starts at value/SPAN .. value*SPAN
 and is extended on a side where the isola reaches its end, up to a factor 1000; an end
 still inside the isola there is reported open. Sub-intervals narrower than the scan step
-(--points) can be missed; every one found is listed.
+(--points) can be missed; every one found is listed. The single-harmonic scan runs in this
+process unless --workers or --dask is given (it takes a fraction of a second); the Monte Carlo
+and the converged scan (--harmonics) run on all cores by default.
 
 --param takes bare names where unique (stretch, line_diameter, container_diameter,
 tube_diameter, line_modulus, wire_length, force, stiffness, ...); mass and damping exist
@@ -364,9 +366,14 @@ def run(args) -> int:
         room = None
         check_room_unused(args, "--sensitivity or a room parameter (--param temperature|"
                                 "humidity|hours)")
+    # a single-harmonic scan alone is a fraction of a second in this process (batched):
+    # a pool's start would take longer (2.2 s against 1.2-1.5 s for the Table 3 stretch)
+    workers = args.workers
+    if workers is None and tols is None and model is None:
+        workers = 1
     try:
         with c.terminate_as_interrupt(), open_executor(
-                workers=args.workers, dask=args.dask,
+                workers=workers, dask=args.dask,
                 preload=STUDY_PRELOAD + (DRAKE_PRELOAD if args.verify else ())) as ex:
             res, out, mc = _scan(args, rig, ex, model, room, room_param, bounds, patch, tols,
                                  root, line)
