@@ -62,6 +62,18 @@ def check_unused(args, flags, needs: str, why: str = "without it the flag would 
             raise InputError(flag, v, f"needs {needs}; {why}")
 
 
+def only_with(args, used: bool, defaults: dict, needs: str, why: str,
+              flags: dict | None = None) -> None:
+    """Flags (argparse default None) that only a run with ``used`` reads: given to another
+    run, one line (:func:`check_unused`, ``flags`` as there: dest -> flag where the flag is
+    not ``--dest``); not given, their ``defaults`` (dest -> value)."""
+    if not used:
+        check_unused(args, flags or tuple(defaults), needs, why)
+    for dest, value in defaults.items():
+        if getattr(args, dest, None) is None:
+            setattr(args, dest, value)
+
+
 def add_outputs(parser: argparse.ArgumentParser, plot: bool = True) -> None:
     parser.add_argument("--json", metavar="FILE", help="write the result as JSON (SI units)")
     if plot:
@@ -195,12 +207,9 @@ def balance_options(args, rig: bool) -> tuple:
     h = getattr(args, "harmonics", None)
     law = getattr(args, "law", None)
     H = None if h is None else check_harmonics(h)
-    if H != "auto":
-        check_unused(args, ("max_harmonics",), "--harmonics auto",
-                     f"with --harmonics {H} the balance has H = {H} fixed" if H is not None else
-                     "without --harmonics the model is the single-harmonic balance")
-    if getattr(args, "max_harmonics", None) is None:
-        args.max_harmonics = MAX_HARMONICS
+    only_with(args, H == "auto", {"max_harmonics": MAX_HARMONICS}, "--harmonics auto",
+              f"with --harmonics {H} the balance has H = {H} fixed" if H is not None else
+              "without --harmonics the model is the single-harmonic balance")
     if H is None:
         if law == "exact":
             raise InputError("--law", law, "needs --harmonics H|auto (without it the model is "

@@ -120,11 +120,10 @@ def _flags(args, mode: str) -> None:
         c.check_unused(args, ("law",), "--labels mhb with --jumps",
                        f"the jump fit's --labels {args.labels} does not use the law")
     for dest, (flag, modes, default) in _FLAGS.items():
-        if mode not in modes:
-            c.check_unused(args, {dest: flag}, " or ".join(_DATA[m] for m in modes),
-                           f"{_FIT[mode]} does not use it")
-        if getattr(args, dest) is None:
-            setattr(args, dest, list(default) if isinstance(default, list) else default)
+        c.only_with(args, mode in modes, {dest: list(default) if isinstance(default, list)
+                                          else default},
+                    " or ".join(_DATA[m] for m in modes), f"{_FIT[mode]} does not use it",
+                    flags={dest: flag})
 
 
 def _mode(args) -> str:

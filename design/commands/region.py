@@ -96,11 +96,8 @@ def _check_flags(args):
 
     workers = check_workers(args.workers) or os.cpu_count() or 1
     H, _ = c.balance_options(args, rig=False)
-    if H is None:
-        c.check_unused(args, ("lines",), "--harmonics H|auto",
-                       "only the converged boundary is marched on lines")
-    if args.lines is None:
-        args.lines = DEFAULT_LINES
+    c.only_with(args, H is not None, {"lines": DEFAULT_LINES}, "--harmonics H|auto",
+                "only the converged boundary is marched on lines")
     if H is not None and not 2 <= args.lines <= 200:
         raise InputError("--lines", args.lines, "must be between 2 and 200")
     return zs, z, omax, mmax, workers, H

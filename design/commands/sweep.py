@@ -115,10 +115,8 @@ def _check_flags(args, freqs) -> None:
     if args.no_gravity and args.model == "lumped":
         raise InputError("--no-gravity", True, "needs --model drake; the lumped Eq. (1) has no "
                          "gravity, the flag would be ignored")
-    if not args.csv:
-        c.check_unused(args, ("label",), "--csv", "only the CSV file names the sweep")
-    if args.label is None:
-        args.label = DEFAULT_LABEL
+    c.only_with(args, bool(args.csv), {"label": DEFAULT_LABEL}, "--csv",
+                "only the CSV file names the sweep")
     if args.csv:
         from ..study.measured import check_label
 
@@ -126,11 +124,8 @@ def _check_flags(args, freqs) -> None:
         if freqs.size < 2:
             raise InputError("--csv", args.csv, "a measured sweep needs at least two steps "
                              "(--from and --to one --step or more apart)")
-    if args.start != "ramp":
-        c.check_unused(args, ("ramp_periods",), "--start ramp",
-                       "only the ramp raises the drive's amplitude over periods")
-    if args.ramp_periods is None:
-        args.ramp_periods = RAMP_PERIODS
+    c.only_with(args, args.start == "ramp", {"ramp_periods": RAMP_PERIODS}, "--start ramp",
+                "only the ramp raises the drive's amplitude over periods")
     check_periods("--ramp-periods", args.ramp_periods)
 
 

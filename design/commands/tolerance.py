@@ -231,16 +231,13 @@ def _check(args, patch: float | None) -> None:
     if args.monte_carlo is None and (args.tolerances or args.normal or args.uniform or args.verify):
         raise InputError("--monte-carlo", None, "is needed with --tolerances/--normal/--uniform/"
                          "--verify (the number of samples)")
-    if args.monte_carlo is None:
-        c.check_unused(args, ("checkpoint",), "--monte-carlo N",
-                       "only the Monte Carlo keeps a checkpoint")
-        c.check_unused(args, ("seed", "ci", "confidence"), "--monte-carlo N",
-                       "only the Monte Carlo draws samples")
-        c.check_unused(args, ("progress",), "--monte-carlo N",
-                       "only the Monte Carlo prints progress lines")
-    for dest, default in (("seed", 0), ("ci", "wilson"), ("confidence", 0.95)):
-        if getattr(args, dest) is None:
-            setattr(args, dest, default)
+    mc = args.monte_carlo is not None
+    c.only_with(args, mc, {"checkpoint": None}, "--monte-carlo N",
+                "only the Monte Carlo keeps a checkpoint")
+    c.only_with(args, mc, {"seed": 0, "ci": "wilson", "confidence": 0.95}, "--monte-carlo N",
+                "only the Monte Carlo draws samples")
+    c.only_with(args, mc, {"progress": c.PROGRESS_S}, "--monte-carlo N",
+                "only the Monte Carlo prints progress lines")
     if not 0 < args.confidence < 1:  # before the scan, not after it
         raise InputError("--confidence", args.confidence, "must lie strictly between 0 and 1")
     if args.monte_carlo is not None:
@@ -255,16 +252,14 @@ def _scan_options(args, rig, room_param: str, patch: float | None) -> tuple:
     rather than silently ignored), else the default; None where the scan has no such thing.
     """
     from ..study.environment import ENV_PARAMS
-    from ..study.inputs import resolve_input
-    from ..study.tolerance import DEFAULT_PATCH, DEFAULT_SPAN, default_param
+    from ..study.tolerance import DEFAULT_PATCH, DEFAULT_SPAN, scan_param
 
     room = room_param in ENV_PARAMS
     if args.span is not None and (args.range or room):
         raise InputError("--span", args.span, "needs a scan of a rig input without --range; "
                          + ("--range sets the scan" if args.range else
                             f"the room's {room_param} is scanned over its own range"))
-    canonical = None if room else (resolve_input(rig, args.param) if args.param
-                                   else default_param(rig))
+    canonical = None if room else scan_param(rig, args.param)
     if canonical != "attachment.stretch":
         if patch is not None:
             raise InputError("--patch", args.patch, "needs --param stretch (a wrapped rig's "

@@ -51,6 +51,11 @@ def default_param(rig: Rig) -> str:
     return "attachment.stretch" if rig.attachment.form == "wrapped" else "attachment.free_length"
 
 
+def scan_param(rig: Rig, param: str | None) -> str:
+    """The canonical input a tolerance scan varies: ``param`` resolved, else the pre-tension."""
+    return resolve_input(rig, param) if param else default_param(rig)
+
+
 @dataclass(frozen=True)
 class MarginModel:
     """Where a scan point's margin comes from (pluggable; picklable for executors).
@@ -466,7 +471,7 @@ def tolerance_interval(rig: Rig, param: str | None = None, *, span: float = DEFA
         Where the margin comes from; default the single-harmonic closed form. With a
         converged model, ``band_hz`` at the present value is the converged balance's.
     """
-    canonical = resolve_input(rig, param) if param else default_param(rig)
+    canonical = scan_param(rig, param)
     x0 = model_inputs(rig)[canonical]
     lo, hi = _scan_range(rig, canonical, x0, span, bounds, max_span)
     check_scan_points(points)
