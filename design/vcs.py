@@ -22,14 +22,15 @@ def checkout_commit(package_dir: Path) -> str | None:
                               timeout=5)
 
     try:
-        top = git("rev-parse", "--show-toplevel")
-        if top.returncode != 0 or Path(top.stdout.strip()).resolve() != package_dir.parent.resolve():
+        out = git("rev-parse", "--show-toplevel", "HEAD")  # two lines: the top, the commit
+        lines = out.stdout.splitlines()
+        if out.returncode != 0 or len(lines) != 2:
             return None
-        out = git("rev-parse", "HEAD")
-        if out.returncode != 0:
+        top, head = lines
+        if Path(top).resolve() != package_dir.parent.resolve():
             return None
         dirty = git("status", "--porcelain", "--untracked-files=no").stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "")
+        return head + ("-dirty" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return None
 
