@@ -305,8 +305,7 @@ def fit_jumps(rig: Rig, data: JumpData, params: Sequence[str] | str = ("stretch"
     bx = parse_box(rig, names, box)
     lab = make_labels(labels, rig)
     f = [j.f_hz for j in data.jumps]
-    check_drive_frequencies(rig, f, [-1 if j.line is None else j.line for j in data.jumps],
-                            data.source)
+    check_drive_frequencies(rig, f, [j.line for j in data.jumps], data.source)
     window = (max(min(f) - 3.0, 0.1), max(f) + 3.0)
     obj = _JumpObjective(rig, names, data.jumps, lab, sd, step_hz, window)
     nominal = model_inputs(rig)

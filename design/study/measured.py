@@ -346,8 +346,8 @@ def _sweep_from_rows(label: str, rows: list[dict], header: list[str], src: str) 
 
 
 def check_drive_frequencies(rig, f_hz, lines, source: str | None) -> None:
-    """Every frequency of a data file (``f_hz``, with the file's ``lines``: -1 or None where
-    not from a file) within the drive frequencies the analysis handles for ``rig``
+    """Every frequency of a data file (``f_hz``, with the file's ``lines``: each -1 or None
+    where not from a file; ``lines`` None for none) within the drive frequencies the analysis handles for ``rig``
     (:func:`design.formulas.drive_range`: 0.01 min(1, Ω0) to 10 max(1, Ω0) times f_s); the
     first outside is one :class:`~design.errors.InputError` naming its line."""
     from ..formulas import check_drive, drive_range
@@ -359,8 +359,8 @@ def check_drive_frequencies(rig, f_hz, lines, source: str | None) -> None:
     bad = np.flatnonzero(~((f >= lo) & (f <= hi)))
     if bad.size:
         k = int(bad[0])
-        line = None if lines is None else int(lines[k])
-        where = f"line {line}, column f_hz" if line is not None and line >= 0 else "f_hz"
+        line = None if lines is None else lines[k]
+        where = f"line {int(line)}, column f_hz" if line is not None and line >= 0 else "f_hz"
         check_drive(where, float(f[k]), rp.Omega0, rp.f_s_hz, source)
 
 
@@ -643,5 +643,5 @@ def simulate_measurement(rig, sweeps, *, model: str = "lumped", noise: float = 0
 
 
 __all__ = ["G0", "Sweep", "MeasuredData", "read_sweeps", "write_sweeps", "sweep_rows",
-           "sweep_from_result", "simulate_measurement", "check_label", "read_table", "cell_number", "cell_frequency",
-           "wrap_degrees"]
+           "sweep_from_result", "simulate_measurement", "check_label", "read_table", "cell_number",
+           "cell_frequency", "wrap_degrees"]
