@@ -2,9 +2,9 @@
 
 pyproject.toml names :class:`BuildPy` as setuptools' ``build_py``: after copying the modules,
 it writes ``design/_commit.txt`` (:data:`design.vcs.COMMIT_FILE`) into the build (never into
-the source tree) with the git commit of the source, ``-dirty`` if tracked files were changed. An installed copy has no
-checkout to ask, so :func:`design.vcs.git_commit` reads that file and every result file's
-provenance still names its commit. A build from a folder that is not a checkout (an sdist)
+the source tree) with the git commit of the source, ``-dirty`` if tracked files were
+changed. An installed copy has no checkout to ask, so :func:`design.vcs.git_commit` reads
+that file and every result file's provenance still names its commit. A build from a folder that is not a checkout (an sdist)
 writes nothing, and the provenance says ``null``, as before.
 
 Imported by the build only (setuptools is there); the package never imports it.

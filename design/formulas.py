@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, finite_number
 
 
 def default_wire_length(container_diameter: float) -> float:
@@ -129,8 +129,6 @@ def check_drive(field: str, value, Omega0: float, f_s_hz: float | None = None,
                 source: str | None = None) -> float:
     """``value`` (Hz with ``f_s_hz``, else Ω) as a float, or :class:`InputError` if it is not
     a finite number within :func:`drive_range`."""
-    from .errors import finite_number
-
     unit = "Hz" if f_s_hz is not None else "Omega = ω/ω_s"
     v = finite_number(field, value, source=source, unit=unit, positive=True)
     lo, hi = drive_range(Omega0, f_s_hz)

@@ -180,7 +180,7 @@ MAX_GRAVITY = 100.0  # m/s², about 10 g
 
 
 def si_number(field: str, value: Any, source: str | None, unit: str, *, positive: bool = False,
-            nonnegative: bool = False) -> float:
+              nonnegative: bool = False) -> float:
     """A finite number (:func:`finite_number`) of physical magnitude (:data:`SI_MAGNITUDE`):
     every number of a rig file, and of a shaker file (:mod:`design.study.catalogue`)."""
     v = finite_number(field, value, source=source, unit=unit, positive=positive,
@@ -197,7 +197,7 @@ def _numbers(section: str, table: dict, units: dict[str, str], source: str | Non
     for key, unit in units.items():
         if key in table:
             out[key] = si_number(f"{section}.{key}", table[key], source, unit,
-                               positive=key not in _ZERO_OK, nonnegative=True)
+                                 positive=key not in _ZERO_OK, nonnegative=True)
     return out
 
 
@@ -286,7 +286,7 @@ def _attachment(at: Any, source: str | None) -> Attachment:
         dm = None
         if "tube_diameter" in at:
             dm = si_number("attachment.tube_diameter", at["tube_diameter"], source, "m",
-                         positive=True)
+                           positive=True)
         attachment = Attachment(form="direct", pairs=pairs, tube_diameter=dm, **nums)
 
     return attachment
@@ -300,19 +300,19 @@ def _geometry(g: Any, attachment: Attachment, source: str | None) -> Geometry:
     kw: dict[str, Any] = {}
     if "tube_length" in g:
         kw["tube_length"] = si_number("geometry.tube_length", g["tube_length"], source, "m",
-                                    positive=True)
+                                      positive=True)
     if "com_offset" in g:
         kw["com_offset"] = si_number("geometry.com_offset", g["com_offset"], source, "m")
     if "plane_spacing" in g:
         kw["plane_spacing"] = si_number("geometry.plane_spacing", g["plane_spacing"], source,
-                                      "m", nonnegative=True)
+                                        "m", nonnegative=True)
         if attachment.pairs >= 4 and not kw["plane_spacing"] > 0:
             raise InputError("geometry.plane_spacing", g["plane_spacing"],
                              f"must be positive for pairs = {attachment.pairs} (two planes of "
                              "lines; at zero spacing they give no tilt stiffness)", source)
     if "gravity" in g:
         kw["gravity"] = si_number("geometry.gravity", g["gravity"], source, "m/s²",
-                                nonnegative=True)
+                                  nonnegative=True)
         if kw["gravity"] > MAX_GRAVITY:
             raise InputError("geometry.gravity", g["gravity"],
                              f"must be at most {MAX_GRAVITY:g} m/s² (about 10 g; Earth: 9.81)",
