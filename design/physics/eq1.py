@@ -20,6 +20,7 @@ variational matrix). State x = (x_s, z, ẋ_s, ż), batch-friendly: any leading 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,7 +67,8 @@ class Lumped:
         """The lines' static force f_k(z) (N), elementwise."""
         if self.law == "cubic":
             return self.k1 * z + self.k3 * z * z * z
-        return 2 * self.pairs * self.k * z * (1 - self.l0 / np.sqrt(z * z + self.l * self.l))
+        # ** 0.5, not np.sqrt: the same expression serves a Python float (rhs's one state)
+        return 2 * self.pairs * self.k * z * (1 - self.l0 / (z * z + self.l * self.l) ** 0.5)
 
     def stiffness(self, z):
         """df_k/dz (N/m), elementwise."""
@@ -77,18 +79,28 @@ class Lumped:
         return 2 * self.pairs * self.k * (1 - self.l0 * l2 / (rho * rho * rho))
 
     def rhs(self, t, x, omega, phase: float = 0.0, force_factor=1.0):
-        """ẋ of the state x = (x_s, z, ẋ_s, ż) (..., 4) at time t under F·factor·cos(ωt + φ0)."""
+        """ẋ of the state x = (x_s, z, ẋ_s, ż) (..., 4) at time t under F·factor·cos(ωt + φ0).
+
+        One state (shape (4,), the integrators' call) is computed in Python floats, a batch
+        in arrays; both by :meth:`_derivative`. On one state the floats take a fifth of the
+        time of numpy's per-call overhead, which was most of a lumped simulation's time.
+        """
+        if type(x) is np.ndarray and x.shape == (4,):
+            xs, z, vs, vz = x.tolist()
+            drive = self.F * force_factor * math.cos(omega * t + phase)
+            return np.array(self._derivative(xs, z, vs, vz, drive))
         x = np.asarray(x)
-        xs, z, vs, vz = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
-        fa = self.c1 * vz + self.restoring(z)
-        acc_s = (self.F * force_factor * np.cos(omega * t + phase) - self.c_s * vs
-                 - self.k_s * xs - fa) / self.m_s
+        drive = self.F * force_factor * np.cos(omega * t + phase)
         out = np.empty(np.shape(x))
-        out[..., 0] = vs
-        out[..., 1] = vz
-        out[..., 2] = acc_s
-        out[..., 3] = acc_s - fa / self.m
+        (out[..., 0], out[..., 1], out[..., 2],
+         out[..., 3]) = self._derivative(x[..., 0], x[..., 1], x[..., 2], x[..., 3], drive)
         return out
+
+    def _derivative(self, xs, z, vs, vz, drive):
+        """(ẋ_s, ż, ẍ_s, z̈) of Eq. (1) under the drive force ``drive`` (floats or arrays)."""
+        fa = self.c1 * vz + self.restoring(z)
+        acc_s = (drive - self.c_s * vs - self.k_s * xs - fa) / self.m_s
+        return vs, vz, acc_s, acc_s - fa / self.m
 
     def jacobian(self, x):
         """∂ẋ/∂x (..., 4, 4) at the states x (the forcing does not depend on x)."""

@@ -33,6 +33,7 @@ Acceleration (optional, on by default)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -109,6 +110,9 @@ class Ramp:
 
     def factor(self, t_periods):
         """e at times ``t_periods`` (in drive periods from the start of the ramp)."""
+        if isinstance(t_periods, float):  # one time, the integrator's call: no array overhead
+            t = min(max(t_periods / self.periods, 0.0), 1.0)
+            return 0.5 * (1.0 - math.cos(math.pi * t))
         t = np.clip(np.asarray(t_periods, dtype=float) / self.periods, 0.0, 1.0)
         return 0.5 * (1.0 - np.cos(np.pi * t))
 
