@@ -110,6 +110,7 @@ def shoot(Omega, x0, p: Params, *, steps: int = 128, tol: float = 1e-10, max_ite
     with np.errstate(all="ignore"):
         for _ in range(max_iter):
             xT, Phi = period_map(x, Om, p, steps)
+            x_mapped = x.copy()
             g = xT - x
             scale = np.maximum(np.abs(x).max(axis=1), 1e-12)
             res = np.abs(g).max(axis=1) / scale
@@ -132,7 +133,12 @@ def shoot(Omega, x0, p: Params, *, steps: int = 128, tol: float = 1e-10, max_ite
         failed |= far
         conv &= ~far
         x[failed] = guess[failed]
-        _, Phi = period_map(x, Om, p, steps)
+        # the monodromy at the final x: the last map's where x has not moved since (every
+        # converged orbit), a new map only for the rest (same rows, same arithmetic)
+        redo = np.any(x != x_mapped, axis=1)
+        if redo.any():
+            Phi = Phi.copy()
+            _, Phi[redo] = period_map(x[redo], Om[redo], p, steps)
         Phi[~np.all(np.isfinite(Phi), axis=(1, 2))] = np.nan
     mult = np.full((Om.size, 4), np.nan, dtype=complex)
     okphi = np.all(np.isfinite(Phi), axis=(1, 2))
@@ -294,10 +300,12 @@ def _fold_newton(x0, Om0, A, p: Params, steps: int, iters: int = 12, tol: float 
     ok = np.zeros(Om.size, bool)
     with np.errstate(all="ignore"):
         for _ in range(iters):
-            xT, Phi = period_map(x, Om, p, steps)
+            # the orbit and its two neighbours in Ω in one batch (a third of the calls)
             dOm = 1e-6 * Om
-            xp, _ = period_map(x, Om + dOm, p, steps)
-            xm, _ = period_map(x, Om - dOm, p, steps)
+            xT3, Phi3 = period_map(np.concatenate([x, x, x]),
+                                   np.concatenate([Om, Om + dOm, Om - dOm]), p, steps)
+            xT, xp, xm = np.split(xT3, 3)
+            Phi = Phi3[:Om.size]
             dP = (xp - xm) / (2 * dOm[:, None])
             g = np.concatenate([xT - x, (x[:, 1] ** 2 + (x[:, 3] / Om) ** 2 - A**2)[:, None]], axis=1)
             J = np.zeros((Om.size, 5, 5))
