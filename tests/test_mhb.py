@@ -136,6 +136,8 @@ def test_law_derivatives(table3, which):
     h = 1e-5
     assert np.allclose(law.dg(w), (law.g(w + h) - law.g(w - h)) / (2 * h), rtol=1e-7, atol=1e-9)
     assert np.allclose(law.d2g(w), (law.dg(w + h) - law.dg(w - h)) / (2 * h), rtol=1e-6, atol=1e-9)
+    g, dg = law.g_dg(w)  # the Jacobian's pair: the same numbers as the two calls
+    assert np.array_equal(g, law.g(w)) and np.array_equal(dg, law.dg(w))
     p = law.param
     hp = 1e-6 * p
     gp = (law.with_param(p + hp).g(w) - law.with_param(p - hp).g(w)) / (2 * hp)

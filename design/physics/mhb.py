@@ -146,6 +146,10 @@ class CubicLaw:
     def dg(self, w):
         return 3 * self.gamma * w * w
 
+    def g_dg(self, w):
+        """(g_nl(w), g_nl'(w)) together, for the Jacobian."""
+        return self.g(w), self.dg(w)
+
     def d2g(self, w):
         return 6 * self.gamma * w
 
@@ -230,6 +234,12 @@ class ExactLaw:
     def dg(self, w):
         u, h, h1, _ = self._h(w)
         return self.kappa * self.rho * (h + 2 * u * h1)
+
+    def g_dg(self, w):
+        """(g_nl(w), g_nl'(w)) from one evaluation of h and its derivatives, for the Jacobian."""
+        u, h, h1, _ = self._h(w)
+        kr = self.kappa * self.rho
+        return kr * w * h, kr * (h + 2 * u * h1)
 
     def d2g(self, w):
         u, _, h1, h2 = self._h(w)
@@ -513,11 +523,12 @@ def jacobian(x, Om, sys: MHBSystem, bs: Basis):
     O = Om[:, None]
     xL2, xL1 = x @ L2.T, x @ L1.T
     R = (O * O) * xL2 + O * xL1 + x @ L0.T
-    R[:, m:] += sys.law.g(wt) @ bs.P.T
+    g, dg = sys.law.g_dg(wt)
+    R[:, m:] += g @ bs.P.T
     R -= bs.f[None, :]
     Oc = Om[:, None, None]
     J = (Oc * Oc) * L2 + Oc * L1 + L0
-    J[:, m:, m:] += (bs.P[None, :, :] * sys.law.dg(wt)[:, None, :]) @ bs.E
+    J[:, m:, m:] += (bs.P[None, :, :] * dg[:, None, :]) @ bs.E
     RO = 2 * O * xL2 + xL1
     return R, J, RO
 
