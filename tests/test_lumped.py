@@ -190,3 +190,21 @@ def test_a_failed_integration_is_one_line_and_no_warning(recwarn):
                   atol=np.array([1e-12, 1e-8]), max_steps=50)
     assert "\n" not in str(exc.value)
     assert not [w for w in recwarn if "odeint" in str(w.category).lower() or "ODEint" in str(w.message)]
+
+
+@pytest.mark.parametrize("law", ["cubic", "exact"])
+def test_one_state_in_floats_is_the_batch_in_arrays(table3, law):
+    # Lumped.rhs computes one (4,) state in Python floats (the integrators' call) and a batch
+    # in numpy arrays, both from one formula: the two must agree to rounding
+    from design.physics.eq1 import physical_from_rig
+
+    eq = physical_from_rig(table3, rig_params(table3), law=law)
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(16, 4)) * np.array([1e-4, 1e-3, 1e-2, 1e-1])
+    t = rng.uniform(0, 0.1, 16)
+    batch = eq.rhs(t, X, 2 * np.pi * 27.0, 0.4, 0.8)
+    one = np.array([eq.rhs(float(ti), x, 2 * np.pi * 27.0, 0.4, 0.8) for ti, x in zip(t, X)])
+    assert one.shape == batch.shape == (16, 4)
+    assert np.allclose(one, batch, rtol=1e-14, atol=0)
+    # and the velocities are copied exactly
+    assert np.array_equal(one[:, :2], X[:, 2:])

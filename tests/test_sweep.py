@@ -245,6 +245,8 @@ def test_ramp_envelope_is_the_raised_cosine_of_the_docstring(table3):
     assert r.factor(eps) == pytest.approx((math.pi * eps / 20) ** 2, rel=1e-6)
     assert 1 - r.factor(10 - eps) == pytest.approx((math.pi * eps / 20) ** 2, rel=1e-6)
     assert np.all(np.diff(r.factor(np.linspace(0, 10, 101))) > 0)  # monotone rise
+    # one time (a Python float, the integrator's call) gives what the array does
+    assert [r.factor(float(x)) for x in t] == pytest.approx(r.factor(t), rel=1e-15, abs=1e-16)
     for bad in (0, -3, 2.5):
         with pytest.raises(ValueError):
             Ramp(bad)
