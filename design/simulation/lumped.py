@@ -41,7 +41,8 @@ def integrate(f, x0, t_eval, *, rtol: float, atol, method: str = "LSODA", args=(
 
     LSODA (ODEPACK through :func:`scipy.integrate.odeint`: Adams or BDF with interpolated
     output) by default: on Eq. (1) at 1e-10 it is as accurate as DOP853 at 1e-10 with 60 %
-    of its evaluations and a third of its time (scipy's DOP853 steps in Python). DOP853 is
+    of its evaluations and a tenth of its time (scipy's DOP853 steps in Python; 100 periods
+    of the Table 3 rig at 27 Hz, 0.11 s against 1.07 s). DOP853 is
     kept as the method the benchmark's baselines name. A failed integration (too much work,
     a state that is not finite) raises :class:`SimulationDiverged`. (The package's parallel
     studies run in processes; with scipy 1.17, odeint on 8 threads at once gave results
