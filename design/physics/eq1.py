@@ -82,8 +82,9 @@ class Lumped:
         """ẋ of the state x = (x_s, z, ẋ_s, ż) (..., 4) at time t under F·factor·cos(ωt + φ0).
 
         One state (shape (4,), the integrators' call) is computed in Python floats, a batch
-        in arrays; both by :meth:`_derivative`. On one state the floats take a fifth of the
-        time of numpy's per-call overhead, which was most of a lumped simulation's time.
+        in arrays; both by :meth:`_derivative`. On one state the floats take about a fifth of
+        the arrays' time (numpy's per-call overhead on a 4-vector was most of a lumped
+        simulation's time).
         """
         if type(x) is np.ndarray and x.shape == (4,):
             xs, z, vs, vz = x.tolist()
