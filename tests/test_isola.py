@@ -419,3 +419,26 @@ def test_region_map_batch_equals_single_cells():
                 # same algebra, different evaluation order: agree to rounding
                 assert rm.lo[i, j] == pytest.approx(lo, rel=1e-12)
                 assert rm.hi[i, j] == pytest.approx(hi, rel=1e-12)
+
+
+def test_interval_cache_fills_in_batches_and_drops_the_least_recently_used():
+    """The cache behind cached_gamma_intervals: fill() computes only the cells it lacks, in
+    one batch, equal to single calls to rounding; beyond maxsize the least recently used
+    cell goes; a hit returns the cached object itself."""
+    cache = isola._IntervalCache(maxsize=4)
+    cells = [(0.2, O0, 0.02, 0.03) for O0 in (0.15, 0.2, 0.35)]
+    assert cache.fill(cells + cells[:1]) == 3  # duplicates asked once
+    assert cache.fill(cells) == 0
+    for cl in cells:
+        one = isola.gamma_intervals(*cl)
+        got = cache(*cl)
+        assert got is cache(*cl)
+        assert len(got.inner) == len(one.inner)
+        for a, b in zip(got.inner + got.outer, one.inner + one.outer):
+            assert a == pytest.approx(b, rel=1e-12)
+    assert cache.fill([cells[0]]) == 0  # cells[0] is now the most recently used ...
+    assert cache.fill([(0.4, 0.6, 0.02, 0.03), (0.05, 0.6, 0.02, 0.03)]) == 2
+    assert cache.fill([cells[0]]) == 0  # ... so it stayed; the oldest, cells[1], went
+    assert cache.fill([cells[1]]) == 1
+    cache.cache_clear()
+    assert cache.fill(cells[:1]) == 1

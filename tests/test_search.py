@@ -139,6 +139,32 @@ def test_the_screen_claims_no_isola_at_a_force_too_weak_for_any(default_space, s
     assert not np.any(sc.margin > 0)
 
 
+def test_margins_ahead_prefetches_in_growing_blocks_and_gives_the_one_by_one_margins():
+    """robust.margins_ahead: the same margins with the intervals prefetched as without; a
+    consumer that stops at the first item has made at most two cells be computed."""
+    cells = [{"mu": 0.2, "Omega0": O0, "gamma": 0.02, "zeta_s": 0.02, "zeta": 0.03}
+             for O0 in np.linspace(0.15, 0.6, 11)] + [None]
+    asked = []
+
+    def plain(mu, Omega0, zeta_s, zeta):
+        return tuple(isola.gamma_intervals(mu, Omega0, zeta_s, zeta).inner)
+
+    def batched(mu, Omega0, zeta_s, zeta):
+        return isola.inner_intervals(mu, Omega0, zeta_s, zeta)
+
+    batched.prefetch = lambda cl: asked.append(len(cl)) or isola.prefetch_intervals(cl)
+    a = list(robust.margins_ahead(cells, lambda c: c, plain))
+    b = list(robust.margins_ahead(cells, lambda c: c, batched))
+    assert [x[0] for x in a] == [x[0] for x in b] == cells
+    assert [x[1] for x in a] == pytest.approx([x[1] for x in b], rel=1e-12)
+    assert any(math.isfinite(x[1]) for x in a) and b[-1][1] == -math.inf
+    assert asked == [2, 4, 5]  # blocks of 2, 4, 8 (the last cut to the 6 left: 5 cells, a None)
+    asked.clear()
+    for _ in robust.margins_ahead(cells, lambda c: c, batched):
+        break
+    assert asked == [2]
+
+
 def test_worst_case_is_the_worst_corner(default_space, shaker):
     """Brute force over the 32 corners of the tolerance box."""
     cat, space = default_space

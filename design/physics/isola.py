@@ -88,8 +88,9 @@ detaches from the main curve). See docs/isola.md for the table.
 from __future__ import annotations
 
 import cmath
-import functools
+import collections
 import math
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -776,9 +777,55 @@ def end_margins(gamma: float, iv: tuple[float, float] | None) -> tuple[float, fl
     return (math.inf if lo <= 0 else lg - math.log(lo)), (math.inf if hi == math.inf else math.log(hi) - lg)
 
 
-@functools.lru_cache(maxsize=20_000)
-def _cached_intervals(mu: float, Omega0: float, zeta_s: float, zeta: float) -> IsolaIntervals:
-    return gamma_intervals(mu, Omega0, zeta_s, zeta)
+class _IntervalCache:
+    """:func:`gamma_intervals` by (μ, Ω0, ζ_s, ζ), the least recently used dropped beyond
+    ``maxsize``: filled one cell at a time (a miss in a call) or many at once (:meth:`fill`,
+    their folds solved in one batch, at a quarter of the cost per cell for 16 cells)."""
+
+    def __init__(self, maxsize: int):
+        self.maxsize = maxsize
+        self._d: collections.OrderedDict = collections.OrderedDict()
+        self._lock = threading.Lock()  # studies may ask from threads (a Dask worker's)
+
+    def __call__(self, mu: float, Omega0: float, zeta_s: float, zeta: float) -> IsolaIntervals:
+        key = (mu, Omega0, zeta_s, zeta)
+        with self._lock:
+            out = self._d.get(key)
+            if out is not None:
+                self._d.move_to_end(key)
+                return out
+        out = gamma_intervals(*key)
+        self._put([(key, out)])
+        return out
+
+    def fill(self, cells) -> int:
+        """Compute the cells not cached yet, in one batch; how many that was."""
+        keys = list(dict.fromkeys(tuple(float(v) for v in cl) for cl in cells))
+        with self._lock:
+            missing = [k for k in keys if k not in self._d]
+            for k in keys:  # the cached ones are about to be read: the most recently used
+                if k in self._d:
+                    self._d.move_to_end(k)
+        if len(missing) == 1:  # one cell: the scalar path, without the batch's set-up
+            self._put([(missing[0], gamma_intervals(*missing[0]))])
+        elif missing:
+            self._put(zip(missing, gamma_intervals_many(missing)))
+        return len(missing)
+
+    def _put(self, pairs) -> None:
+        with self._lock:
+            for key, out in pairs:
+                self._d[key] = out
+                self._d.move_to_end(key)
+            while len(self._d) > self.maxsize:
+                self._d.popitem(last=False)
+
+    def cache_clear(self) -> None:
+        with self._lock:
+            self._d.clear()
+
+
+_cached_intervals = _IntervalCache(20_000)
 
 
 def cached_gamma_intervals(mu, Omega0, zeta_s, zeta) -> IsolaIntervals:
@@ -790,10 +837,21 @@ def cached_gamma_intervals(mu, Omega0, zeta_s, zeta) -> IsolaIntervals:
     return _cached_intervals(float(mu), float(Omega0), float(zeta_s), float(zeta))
 
 
+def prefetch_intervals(cells) -> int:
+    """Fill the cache of :func:`cached_gamma_intervals` with the cells (μ, Ω0, ζ_s, ζ) it
+    lacks, their folds solved in one batch (equal to the one-by-one values to rounding);
+    how many were computed. For a study that knows which cells it will ask for next."""
+    return _cached_intervals.fill(cells)
+
+
 def inner_intervals(mu, Omega0, zeta_s, zeta) -> tuple:
-    """The inner γ-intervals of (μ, Ω0, ζ_s, ζ) as a tuple of (lo, hi), cached."""
+    """The inner γ-intervals of (μ, Ω0, ζ_s, ζ) as a tuple of (lo, hi), cached.
+    (``inner_intervals.prefetch``: :func:`prefetch_intervals`, for callers that batch.)"""
     return tuple((float(a), float(b)) for a, b in
                  cached_gamma_intervals(mu, Omega0, zeta_s, zeta).inner)
+
+
+inner_intervals.prefetch = prefetch_intervals
 
 
 def margin(p: Params, floor: float | None = None) -> float:

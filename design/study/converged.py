@@ -94,6 +94,7 @@ def shifted(delta_lo: float, delta_hi: float):
     def intervals(mu, Omega0, zeta_s, zeta):
         return tuple((lo * f_lo, hi * f_hi) for lo, hi in inner_intervals(mu, Omega0, zeta_s, zeta))
 
+    intervals.prefetch = inner_intervals.prefetch  # the same cells, so the same batches
     return intervals
 
 

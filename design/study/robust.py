@@ -154,6 +154,34 @@ class WorstCase:
 VERTICES = tuple(itertools.product((-1, 1), repeat=4))  # signs of (Δ, E d_w², c_1, m)
 
 
+def margins_ahead(items, physics_of, intervals=inner_intervals):
+    """(item, margin, end margins) of each of ``items`` in turn, lazily.
+
+    ``physics_of(item)``: its (μ, Ω0, γ, ζ_s, ζ) as a dict, or None where it has no margin
+    (a slack line, an invalid rig: -inf). Where ``intervals`` can prefetch (the cached
+    single-harmonic intervals can), the intervals of the next 2, 4, 8, ... (at most 32)
+    items are computed in one batch before they are read: a worst case that runs through
+    all its corners pays about a third of the one-by-one cost, one that stops at its first
+    item no more than twice it.
+    """
+    prefetch = getattr(intervals, "prefetch", None)
+    items = list(items)
+    k, block = 0, 2
+    while k < len(items):
+        chunk = items[k:k + block]
+        phs = [physics_of(it) for it in chunk]
+        if prefetch is not None:
+            prefetch([(p["mu"], p["Omega0"], p["zeta_s"], p["zeta"]) for p in phs if p is not None])
+        for it, p in zip(chunk, phs):
+            if p is None:
+                yield it, -math.inf, (-math.inf, -math.inf)
+                continue
+            m, iv = margin_of(p["gamma"], intervals(p["mu"], p["Omega0"], p["zeta_s"], p["zeta"]))
+            yield it, m, end_margins(p["gamma"], iv)
+        k += block
+        block = min(2 * block, 32)
+
+
 def worst_case(x0: dict[str, float], shaker: Shaker, cat: Catalogue, *,
                threshold: float = -math.inf, order=None, intervals=inner_intervals) -> WorstCase:
     """Worst-case margin over the tolerance box: the least margin over its vertices.
@@ -172,30 +200,29 @@ def worst_case(x0: dict[str, float], shaker: Shaker, cat: Catalogue, *,
     pairs = cat.attachment.pairs
     steps = tolerance_steps(cat, x0)
 
-    def evaluate(moves):
+    def physics_of(moves):
         p = _params_at(x0, shaker, pairs, **moves)
-        if not (p["mu"] > 0 and p["Omega0"] > 0 and math.isfinite(p["Omega0"])):
-            return -math.inf, (-math.inf, -math.inf)
-        ivs = intervals(p["mu"], p["Omega0"], p["zeta_s"], p["zeta"])
-        m, iv = margin_of(p["gamma"], ivs)
-        return m, end_margins(p["gamma"], iv)
+        return p if p["mu"] > 0 and p["Omega0"] > 0 and math.isfinite(p["Omega0"]) else None
 
-    m0, (lo0, hi0) = evaluate({})
+    _, m0, (lo0, hi0) = next(margins_ahead([{}], physics_of, intervals))
     if not math.isfinite(m0):
         return WorstCase(m0, m0, {}, "lower", 1)
     worst = (m0, {}, "lower" if lo0 <= hi0 else "upper")
     n_eval = 1
+    corners = []
     for sd, sw, sc, sm in (order or VERTICES):
         mv = {"delta": x0["delta"] + sd * steps["delta"], "d_w": x0["d_w"] + sw * steps["d_w"],
               "E": x0["E"] + sw * steps["E"], "c1": x0["c1"] + sc * steps["c1"],
               "m": x0["m"] + sm * steps["m"]}
-        mv = {k: v for k, v in mv.items() if steps[k] > 0}
-        if any(v <= 0 for v in mv.values()):
-            return WorstCase(-math.inf, m0, mv, "lower", n_eval)
-        m, (lo, hi) = evaluate(mv)
+        corners.append({k: v for k, v in mv.items() if steps[k] > 0})
+    # the vertices up to the first with an input <= 0 (there the design has no worst case)
+    stop = next((k for k, mv in enumerate(corners) if any(v <= 0 for v in mv.values())), None)
+    for mv, m, (lo, hi) in margins_ahead(corners[:stop], physics_of, intervals):
         n_eval += 1
         if m < worst[0]:
             worst = (m, mv, "lower" if lo <= hi else "upper")
         if worst[0] < threshold:
             return WorstCase(worst[0], m0, worst[1], worst[2], n_eval, partial=True)
+    if stop is not None:
+        return WorstCase(-math.inf, m0, corners[stop], "lower", n_eval)
     return WorstCase(worst[0], m0, worst[1], worst[2], n_eval)

@@ -62,8 +62,8 @@ from ..physics.params import design_params
 from ..rig import Shaker
 from .catalogue import Catalogue
 from .environment import EnvironmentBox, EnvState, environment_corners, load_materials
-from .robust import (VERTICES, WorstCase, input_elasticities, log_steps, tolerance_steps,
-                     vertex_ends)
+from .robust import (VERTICES, WorstCase, input_elasticities, log_steps, margins_ahead,
+                     tolerance_steps, vertex_ends)
 
 WIRE_FACTOR = 2.0 + math.pi / 4.0  # l_w = (2 + π/4) D (paper, Section 4)
 _MAT_KEYS = ("a_c", "s_c", "a_t", "s_t", "a_l", "s_l", "e_T", "e_RH", "r")
@@ -265,10 +265,6 @@ def worst_case_room(x0: dict[str, float], shaker: Shaker, cat: Catalogue, room: 
     pairs = cat.attachment.pairs
     steps = tolerance_steps(cat, x0)
     mats = room.at(i)
-
-    def evaluate(moves, s):
-        return room_margin(x0, moves, s, shaker, cat, mats, room.box, intervals)
-
     from .robust import _params_at
 
     p0 = _params_at(x0, shaker, pairs)
@@ -276,12 +272,10 @@ def worst_case_room(x0: dict[str, float], shaker: Shaker, cat: Catalogue, room: 
     worst: tuple[float, dict, str, int] | None = None
     n_eval = 1
     seq = order or [(v, c) for c in range(len(room.corners)) for v in VERTICES]
-    for (sd, sw, sc_, sm), ci in seq:
-        mv = _moves(x0, steps, sd, sw, sc_, sm)
-        if any(v <= 0 for v in mv.values()):
-            m, lo, hi = -math.inf, -math.inf, -math.inf
-        else:
-            m, (lo, hi) = evaluate(mv, room.corners[ci])
+    items = [(_moves(x0, steps, *v), ci) for v, ci in seq]
+    for (mv, ci), m, (lo, hi) in margins_ahead(
+            items, lambda it: _corner_physics_of(x0, it[0], room.corners[it[1]], shaker, cat,
+                                                 mats, room.box), intervals):
         n_eval += 1
         if worst is None or m < worst[0]:
             worst = (m, mv, "lower" if lo <= hi else "upper", ci)
@@ -311,6 +305,13 @@ def corner_physics(x0: dict, moves: dict, s: EnvState, shaker: Shaker, cat: Cata
     return {k: float(q) for k, q in ph.items()}
 
 
+def _corner_physics_of(x0, moves, s, shaker, cat, mats, box) -> dict | None:
+    """:func:`corner_physics`, None also where a tolerance move leaves an input <= 0."""
+    if any(v <= 0 for v in moves.values()):
+        return None
+    return corner_physics(x0, moves, s, shaker, cat, mats, box)
+
+
 def room_margin(x0: dict, moves: dict, s: EnvState, shaker: Shaker, cat: Catalogue,
                 mats: dict, box: EnvironmentBox,
                 intervals=inner_intervals) -> tuple[float, tuple[float, float]]:
@@ -331,8 +332,9 @@ def room_corner_bound(x0: dict, shaker: Shaker, cat: Catalogue, room: Room, i: i
     ``threshold``."""
     mats = room.at(i)
     worst = math.inf
-    for s in room.corners:
-        worst = min(worst, room_margin(x0, {}, s, shaker, cat, mats, room.box)[0])
+    for _, m, _ in margins_ahead(room.corners, lambda s: corner_physics(x0, {}, s, shaker, cat,
+                                                                         mats, room.box)):
+        worst = min(worst, m)
         if worst <= threshold:
             break
     return worst
@@ -345,10 +347,9 @@ def room_pair_bound(x0: dict, shaker: Shaker, cat: Catalogue, room: Room, i: int
     mats = room.at(i)
     steps = tolerance_steps(cat, x0)
     worst = math.inf
-    for (sd, sw, sc_, sm), ci in pairs:
-        mv = _moves(x0, steps, sd, sw, sc_, sm)
-        m = (-math.inf if any(v <= 0 for v in mv.values())
-             else room_margin(x0, mv, room.corners[ci], shaker, cat, mats, room.box)[0])
+    items = [(_moves(x0, steps, *v), ci) for v, ci in pairs]
+    for _, m, _ in margins_ahead(items, lambda it: _corner_physics_of(
+            x0, it[0], room.corners[it[1]], shaker, cat, mats, room.box)):
         worst = min(worst, m)
         if worst <= threshold:
             break
