@@ -111,7 +111,7 @@ def test_room_worst_case_is_on_a_corner(bb, shaker, cat):
              if s.hours == rm.box.hours[0]]
         worst = math.inf
         for v in robust.VERTICES:
-            mv = room._moves(x0, steps, *v)
+            mv = robust.vertex_moves(x0, steps, *v)
             for s in grid:
                 worst = min(worst, room.room_margin(x0, mv, s, shaker.shaker, cat, rm.at(ev.index),
                                                     rm.box)[0])

@@ -154,6 +154,15 @@ class WorstCase:
 VERTICES = tuple(itertools.product((-1, 1), repeat=4))  # signs of (Δ, E d_w², c_1, m)
 
 
+def vertex_moves(x0, steps, sd, sw, sc, sm) -> dict[str, float]:
+    """The inputs at the tolerance vertex of signs (Δ, E d_w², c_1, m): each input moved by
+    its half-width ``steps`` (d_w and E together), those without a tolerance left out."""
+    mv = {"delta": x0["delta"] + sd * steps["delta"], "d_w": x0["d_w"] + sw * steps["d_w"],
+          "E": x0["E"] + sw * steps["E"], "c1": x0["c1"] + sc * steps["c1"],
+          "m": x0["m"] + sm * steps["m"]}
+    return {k: v for k, v in mv.items() if steps[k] > 0}
+
+
 def margins_ahead(items, physics_of, intervals=inner_intervals):
     """(item, margin, end margins) of each of ``items`` in turn, lazily.
 
@@ -209,12 +218,7 @@ def worst_case(x0: dict[str, float], shaker: Shaker, cat: Catalogue, *,
         return WorstCase(m0, m0, {}, "lower", 1)
     worst = (m0, {}, "lower" if lo0 <= hi0 else "upper")
     n_eval = 1
-    corners = []
-    for sd, sw, sc, sm in (order or VERTICES):
-        mv = {"delta": x0["delta"] + sd * steps["delta"], "d_w": x0["d_w"] + sw * steps["d_w"],
-              "E": x0["E"] + sw * steps["E"], "c1": x0["c1"] + sc * steps["c1"],
-              "m": x0["m"] + sm * steps["m"]}
-        corners.append({k: v for k, v in mv.items() if steps[k] > 0})
+    corners = [vertex_moves(x0, steps, *v) for v in (order or VERTICES)]
     # the vertices up to the first with an input <= 0 (there the design has no worst case)
     stop = next((k for k, mv in enumerate(corners) if any(v <= 0 for v in mv.values())), None)
     for mv, m, (lo, hi) in margins_ahead(corners[:stop], physics_of, intervals):

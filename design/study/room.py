@@ -63,7 +63,7 @@ from ..rig import Shaker
 from .catalogue import Catalogue
 from .environment import EnvironmentBox, EnvState, environment_corners, load_materials
 from .robust import (VERTICES, WorstCase, input_elasticities, log_steps, margins_ahead,
-                     tolerance_steps, vertex_ends)
+                     tolerance_steps, vertex_ends, vertex_moves)
 
 WIRE_FACTOR = 2.0 + math.pi / 4.0  # l_w = (2 + π/4) D (paper, Section 4)
 _MAT_KEYS = ("a_c", "s_c", "a_t", "s_t", "a_l", "s_l", "e_T", "e_RH", "r")
@@ -272,7 +272,7 @@ def worst_case_room(x0: dict[str, float], shaker: Shaker, cat: Catalogue, room: 
     worst: tuple[float, dict, str, int] | None = None
     n_eval = 1
     seq = order or [(v, c) for c in range(len(room.corners)) for v in VERTICES]
-    items = [(_moves(x0, steps, *v), ci) for v, ci in seq]
+    items = [(vertex_moves(x0, steps, *v), ci) for v, ci in seq]
     for (mv, ci), m, (lo, hi) in margins_ahead(
             items, lambda it: _corner_physics_of(x0, it[0], room.corners[it[1]], shaker, cat,
                                                  mats, room.box), intervals):
@@ -347,20 +347,13 @@ def room_pair_bound(x0: dict, shaker: Shaker, cat: Catalogue, room: Room, i: int
     mats = room.at(i)
     steps = tolerance_steps(cat, x0)
     worst = math.inf
-    items = [(_moves(x0, steps, *v), ci) for v, ci in pairs]
+    items = [(vertex_moves(x0, steps, *v), ci) for v, ci in pairs]
     for _, m, _ in margins_ahead(items, lambda it: _corner_physics_of(
             x0, it[0], room.corners[it[1]], shaker, cat, mats, room.box)):
         worst = min(worst, m)
         if worst <= threshold:
             break
     return worst
-
-
-def _moves(x0, steps, sd, sw, sc_, sm) -> dict:
-    mv = {"delta": x0["delta"] + sd * steps["delta"], "d_w": x0["d_w"] + sw * steps["d_w"],
-          "E": x0["E"] + sw * steps["E"], "c1": x0["c1"] + sc_ * steps["c1"],
-          "m": x0["m"] + sm * steps["m"]}
-    return {k: v for k, v in mv.items() if steps[k] > 0}
 
 
 def room_info(x0: dict[str, float], room: Room, i: int, corner: int | None) -> dict[str, Any]:
