@@ -263,7 +263,6 @@ def worst_case_room(x0: dict[str, float], shaker: Shaker, cat: Catalogue, room: 
     docstring); -inf where a line goes slack. ``order``/``threshold`` as in
     :func:`design.study.robust.worst_case`. ``room`` info in ``WorstCase.room``."""
     pairs = cat.attachment.pairs
-    steps = tolerance_steps(cat, x0)
     mats = room.at(i)
     from .robust import _params_at
 
@@ -272,10 +271,7 @@ def worst_case_room(x0: dict[str, float], shaker: Shaker, cat: Catalogue, room: 
     worst: tuple[float, dict, str, int] | None = None
     n_eval = 1
     seq = order or [(v, c) for c in range(len(room.corners)) for v in VERTICES]
-    items = [(vertex_moves(x0, steps, *v), ci) for v, ci in seq]
-    for (mv, ci), m, (lo, hi) in margins_ahead(
-            items, lambda it: _corner_physics_of(x0, it[0], room.corners[it[1]], shaker, cat,
-                                                 mats, room.box), intervals):
+    for (mv, ci), m, (lo, hi) in _pair_margins(x0, seq, shaker, cat, room, mats, intervals):
         n_eval += 1
         if worst is None or m < worst[0]:
             worst = (m, mv, "lower" if lo <= hi else "upper", ci)
@@ -305,11 +301,21 @@ def corner_physics(x0: dict, moves: dict, s: EnvState, shaker: Shaker, cat: Cata
     return {k: float(q) for k, q in ph.items()}
 
 
-def _corner_physics_of(x0, moves, s, shaker, cat, mats, box) -> dict | None:
-    """:func:`corner_physics`, None also where a tolerance move leaves an input <= 0."""
-    if any(v <= 0 for v in moves.values()):
-        return None
-    return corner_physics(x0, moves, s, shaker, cat, mats, box)
+def _pair_margins(x0: dict, pairs, shaker: Shaker, cat: Catalogue, room: Room, mats: dict,
+                  intervals=inner_intervals):
+    """:func:`~design.study.robust.margins_ahead` over (tolerance vertex, room corner)
+    ``pairs``: ((moves, corner index), margin, end margins); -inf where a move leaves an
+    input <= 0 or a line slack."""
+    steps = tolerance_steps(cat, x0)
+
+    def physics_of(item):
+        mv, ci = item
+        if any(v <= 0 for v in mv.values()):
+            return None
+        return corner_physics(x0, mv, room.corners[ci], shaker, cat, mats, room.box)
+
+    return margins_ahead([(vertex_moves(x0, steps, *v), ci) for v, ci in pairs], physics_of,
+                         intervals)
 
 
 def room_margin(x0: dict, moves: dict, s: EnvState, shaker: Shaker, cat: Catalogue,
@@ -344,12 +350,8 @@ def room_pair_bound(x0: dict, shaker: Shaker, cat: Catalogue, room: Room, i: int
                     threshold: float = -math.inf) -> float:
     """The least exact margin over the (tolerance vertex, room corner) ``pairs``: an upper
     bound of the combined worst case (its states are in the box); stops below ``threshold``."""
-    mats = room.at(i)
-    steps = tolerance_steps(cat, x0)
     worst = math.inf
-    items = [(vertex_moves(x0, steps, *v), ci) for v, ci in pairs]
-    for _, m, _ in margins_ahead(items, lambda it: _corner_physics_of(
-            x0, it[0], room.corners[it[1]], shaker, cat, mats, room.box)):
+    for _, m, _ in _pair_margins(x0, pairs, shaker, cat, room, room.at(i)):
         worst = min(worst, m)
         if worst <= threshold:
             break
