@@ -801,11 +801,13 @@ class _IntervalCache:
     def fill(self, cells) -> int:
         """Compute the cells not cached yet, in one batch; how many that was."""
         keys = list(dict.fromkeys(tuple(float(v) for v in cl) for cl in cells))
+        missing = []
         with self._lock:
-            missing = [k for k in keys if k not in self._d]
             for k in keys:  # the cached ones are about to be read: the most recently used
                 if k in self._d:
                     self._d.move_to_end(k)
+                else:
+                    missing.append(k)
         if len(missing) == 1:  # one cell: the scalar path, without the batch's set-up
             self._put([(missing[0], gamma_intervals(*missing[0]))])
         elif missing:
