@@ -137,7 +137,6 @@ def shoot(Omega, x0, p: Params, *, steps: int = 128, tol: float = 1e-10, max_ite
         # converged orbit), a new map only for the rest (same rows, same arithmetic)
         redo = np.any(x != x_mapped, axis=1)
         if redo.any():
-            Phi = Phi.copy()
             _, Phi[redo] = period_map(x[redo], Om[redo], p, steps)
         Phi[~np.all(np.isfinite(Phi), axis=(1, 2))] = np.nan
     mult = np.full((Om.size, 4), np.nan, dtype=complex)
