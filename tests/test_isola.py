@@ -349,6 +349,27 @@ def test_undamped_is_rejected():
         isola.singular_points(-0.2, 0.2, 0.01, 0.01)
 
 
+
+def test_the_cached_analysis_is_the_analysis_and_is_not_shared_out():
+    """The analysis behind the band and the intervals is cached by (μ, Ω0, ζ_s, ζ): the
+    band and the intervals equal those of a fresh analysis, a caller that edits the list of
+    singular points does not edit the cache, and bad input is refused on every call."""
+    p = rig_params(paper_rig("table3")).dimensionless
+    cell = (p.mu, p.Omega0, p.zeta_s, p.zeta)
+    isola._analysed.cache_clear()
+    band = isola.isola_band(p)
+    iv = isola.gamma_intervals(*cell)
+    assert isola._analysed.cache_info().misses == 1 and isola._analysed.cache_info().hits == 1
+    fresh = isola._analyse_many([cell])[0]
+    assert [sp.gamma for sp in fresh[0]] == [sp.gamma for sp in iv.singular_points]
+    assert isola._windows(isola._folds_at(fresh[1], fresh[2], 0.75 * p.gamma))[0].Omega_lo == band[0]
+    sps = isola.singular_points(*cell)
+    sps.clear()
+    assert len(isola.singular_points(*cell)) == len(fresh[0]) > 0
+    for _ in range(2):
+        with pytest.raises(InputError):
+            isola.singular_points(0.2, 0.2, 0.0, 0.0)
+
 # ----------------------------------------------------------------------------------------
 # Region map
 # ----------------------------------------------------------------------------------------

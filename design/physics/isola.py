@@ -89,6 +89,7 @@ from __future__ import annotations
 
 import cmath
 import collections
+import functools
 import math
 import threading
 from dataclasses import dataclass, field
@@ -411,12 +412,23 @@ def singular_points(mu, Omega0, zeta_s, zeta) -> list[SingularPoint]:
     -------
     list of SingularPoint, ascending in γ.
     """
-    return _analyse(mu, Omega0, zeta_s, zeta)[0]
+    return list(_analyse(mu, Omega0, zeta_s, zeta)[0])
 
 
 def _analyse(mu, Omega0, zeta_s, zeta):
-    """Singular points, the fold curve's monotone pieces, and the constants tuple c."""
-    return _analyse_many([(mu, Omega0, zeta_s, zeta)])[0]
+    """Singular points, the fold curve's monotone pieces, and the constants tuple c (cached:
+    shared, not to be modified)."""
+    return _analysed(float(mu), float(Omega0), float(zeta_s), float(zeta))
+
+
+@functools.lru_cache(maxsize=1024)
+def _analysed(mu: float, Omega0: float, zeta_s: float, zeta: float):
+    """:func:`_analyse`'s cache. The analysis does not depend on γ, and a caller often asks
+    for a rig's band (:func:`isola_band`) and its intervals (:func:`gamma_intervals`) in
+    turn, or for the band twice (the room's drift map: the fold band, then the inner curve's
+    jumps), each of which analysed the same (μ, Ω0, ζ_s, ζ) again (1.4 ms a time)."""
+    out = _analyse_many([(mu, Omega0, zeta_s, zeta)])[0]
+    return tuple(out[0]), tuple(out[1]), out[2]
 
 
 def _analyse_many(cells):
