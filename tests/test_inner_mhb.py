@@ -151,3 +151,26 @@ def test_isola_only_in_the_converged_balance():
     assert ic is not None and ic.frc.notes == []
     lo, hi = ic.band
     assert 0.5 < lo < hi < 0.9 and math.isfinite(ic.acc_start)
+
+
+def test_the_object_does_not_depend_on_the_continuation_step(t3, monkeypatch):
+    """The inner-curve object's numbers are refined special points: the continuation's
+    larger step for it (MHB_INNER_DS, twice a drawn curve's) gives those of the drawn
+    curve's step to rounding (measured 5e-14 relative on this rig, 4e-10 on the proposals)."""
+    from design.physics import response
+
+    assert response.MHB_INNER_DS > 0.01
+    monkeypatch.setattr(response, "MHB_INNER_DS", 0.01)
+    fine = inner_curve(t3["rp"], method="mhb", law="cubic")
+    mh = t3["cubic"]
+    assert mh.frc.branches[0].Omega.size < 0.75 * fine.frc.branches[0].Omega.size
+    assert np.allclose(mh.band_hz, fine.band_hz, rtol=1e-9, atol=0)
+    assert np.allclose(mh.stable_hz, fine.stable_hz, rtol=1e-9, atol=0)
+    for side in ("up", "down"):
+        a, b = mh.jumps[side], fine.jumps[side]
+        assert a.kind == b.kind
+        assert [a.f_hz, a.acc_before, a.acc_after] == pytest.approx(
+            [b.f_hz, b.acc_before, b.acc_after], rel=1e-9)
+    assert mh.main_jump.kind == fine.main_jump.kind
+    assert mh.main_jump.f_hz == pytest.approx(fine.main_jump.f_hz, rel=1e-9)
+    assert mh.gap == pytest.approx(fine.gap, rel=1e-9) and mh.start_hz == fine.start_hz

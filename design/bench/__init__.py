@@ -50,9 +50,14 @@ def _fmt(s: float | None) -> str:
 
 
 def best_of(fn: Callable[[], object], repeats: int = 5) -> float:
-    """Best wall time of ``repeats`` calls (the least disturbed by the other core's load)."""
+    """Best wall time of ``repeats`` calls (the least disturbed by the other core's load),
+    each started with the isola module's caches empty (a repetition computes; it does not
+    read the last one's intervals or analyses)."""
+    from ..physics.isola import clear_caches
+
     best = float("inf")
     for _ in range(repeats):
+        clear_caches()
         t0 = time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - t0)

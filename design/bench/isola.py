@@ -109,7 +109,7 @@ def run(quick: bool) -> list[Figure]:
 
 def _scans(quick: bool) -> list[Figure]:
     """The stretch's tolerance interval and a Monte Carlo of it, batched against one by one."""
-    from ..physics.isola import _cached_intervals
+    from ..physics.isola import clear_caches
     from ..rig import paper_rig
     from ..study.montecarlo import draw_samples, evaluate_samples, make_tolerance, monte_carlo
     from ..study.tolerance import evaluate_points, tolerance_interval
@@ -118,7 +118,7 @@ def _scans(quick: bool) -> list[Figure]:
     reps = 1 if quick else 3
 
     def scan():
-        _cached_intervals.cache_clear()  # the ends' refinement would reuse the last run's
+        clear_caches()  # the ends' refinement would reuse the last run's
         return tolerance_interval(rig, "stretch")
 
     res = scan()  # and the imports done before the timing

@@ -48,18 +48,18 @@ def run(quick: bool) -> list[Figure]:
     x = space.x
     rng = np.random.default_rng(0)
     idx = rng.choice(np.flatnonzero(x["l"] > 0), SAMPLE, replace=False)
-    isola._cached_intervals.cache_clear()
+    isola.clear_caches()
     t0 = time.perf_counter()
     for i in idx:
         isola.inner_intervals(x["mu"][i], x["Omega0"][i], x["zeta_s"][i], x["zeta"][i])
     per = (time.perf_counter() - t0) / SAMPLE
-    isola._cached_intervals.cache_clear()
+    isola.clear_caches()
     figs.append(Figure(f"propose, defaults, CLI ({space.size} designs)", t_cli, 10.0,
                        "exact interval of every design", per * space.size,
                        note=f"baseline scaled from {SAMPLE} designs"))
 
     def search():
-        isola._cached_intervals.cache_clear()
+        isola.clear_caches()
         run_search(shaker, cat, top=3)
 
     figs.append(Figure("  of which: screen + search, in-process", best_of(search, 1 if quick else 3)))

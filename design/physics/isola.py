@@ -842,6 +842,13 @@ class _IntervalCache:
 _cached_intervals = _IntervalCache(20_000)
 
 
+def clear_caches() -> None:
+    """Empty this module's caches (the intervals and the analyses): for a benchmark whose
+    repetitions must each compute, not read the last one's result."""
+    _cached_intervals.cache_clear()
+    _analysed.cache_clear()
+
+
 def cached_gamma_intervals(mu, Omega0, zeta_s, zeta) -> IsolaIntervals:
     """:func:`gamma_intervals`, cached (the result is shared: do not modify it).
 

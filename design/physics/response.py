@@ -528,6 +528,13 @@ def _main_jump(fr: FRC, floquet: bool, scale: Scale) -> Jump | None:
 # The inner detached curve by the converged multi-harmonic balance
 # ----------------------------------------------------------------------------------------
 
+# the continuation's largest step for the inner-curve object (mhb_frc's default, 0.01, is
+# for a drawn curve): the object's numbers are refined special points, not samples; on the
+# Table 1 and Table 3 rigs and the default proposals they equal those of 0.01 to 1e-13
+# relative, at half the cost (0.03 was slower again: more rejected steps)
+MHB_INNER_DS = 0.02
+
+
 def _mhb_inner_curve(rp, par: Params, scale, points: int, step_hz: float, harmonics,
                      law, max_harmonics: int = 41) -> InnerCurve | None:
     """:func:`inner_curve` with ``method="mhb"``: the FRC of :func:`mhb.mhb_frc` read as the
@@ -556,7 +563,7 @@ def _mhb_inner_curve(rp, par: Params, scale, points: int, step_hz: float, harmon
         lo, hi = min(0.8 * min(om), 0.5), max(1.6, 1.2 * max(om))
         extra = [sd for e in ends for sd in isola_seeds(e, sys, sys.law.param)]
     fr = mhb.mhb_frc(sys, np.linspace(lo, hi, points), harmonics=H, extra_seeds=extra,
-                     max_harmonics=max_harmonics)
+                     max_harmonics=max_harmonics, ds_max=MHB_INNER_DS)
     sc = Scale.of(rp) if scale is None else scale
     bi = _mhb_inner_branch(fr)
     if bi is None:
