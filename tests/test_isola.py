@@ -190,6 +190,52 @@ def test_topology_matches_brute_force(args):
                     (args, g, mine, brute)
 
 
+def brute_windows(p):
+    """Every window of three solutions on GRID (edges bisected): (kind, Ω_lo, Ω_hi, points),
+    kind "inner"/"outer" when the same pair merges at both edges, "s" when not."""
+    R = positive_roots(GRID, p)
+    three = np.isfinite(R[:, 2])
+    change = np.flatnonzero(np.diff(three.astype(int)))
+    starts, ends = change[~three[change]] + 1, change[three[change]]
+    out = []
+    for a in starts:
+        later = ends[ends >= a]
+        if later.size:
+            b = later[0]
+            la, oa = _pair_at_edge(p, GRID[a], GRID[a - 1])
+            lb, ob = _pair_at_edge(p, GRID[b], GRID[b + 1])
+            out.append(("s" if la != lb else ("inner" if la else "outer"), oa, ob, b - a + 1))
+    return out
+
+
+@pytest.mark.parametrize("args", _random_sets(12, 4242))
+def test_three_solution_windows_match_brute_force(args):
+    """Every window of three solutions (closed curves and the bent main curve's S) at
+    interval test points and at γ large enough to bend the resonance: the windows of a
+    30 001-point count with bisected edges, kinds included; the closed ones are
+    :func:`detached_curves`'."""
+    mu, O0, zs, z = args
+    iv = isola.gamma_intervals(mu, O0, zs, z)
+    gammas = [g for _, _, g, _ in iv.pieces if g is not None] + [0.5, 2.0]
+    dx = math.log(GRID[1] / GRID[0])
+    for g in gammas:
+        p = Params(mu, O0, g, zs, z)
+        mine = isola.three_solution_windows(p)
+        assert all(a < b for a, b, _ in mine) and all(
+            b1 < a2 for (_, b1, _), (a2, _, _) in zip(mine, mine[1:]))
+        assert [(a, b, k) for a, b, k in mine if k != "s"] == [
+            (cv.Omega_lo, cv.Omega_hi, cv.kind) for cv in isola.detached_curves(p)]
+        brute = [w for w in brute_windows(p) if GRID[0] < w[1] and w[2] < GRID[-1]]
+        for kind, a, b, _ in brute:
+            assert any(k == kind and abs(math.log(m / a)) < 1e-6 and abs(math.log(n / b)) < 1e-6
+                       for m, n, k in mine), (args, g, mine, brute)
+        for a, b, kind in mine:
+            if math.log(b / a) > 8 * dx and GRID[0] < a and b < GRID[-1]:
+                assert any(q[0] == kind and abs(math.log(q[1] / a)) < 1e-6 for q in brute), \
+                    (args, g, mine, brute)
+    assert isola.three_solution_windows(Params(mu, O0, 0.0, zs, z)) == []
+
+
 def test_first_interval_has_no_detached_curve():
     """γ -> 0 is the linear system: single-valued (module docstring)."""
     for args in _random_sets(20, 5):

@@ -632,6 +632,24 @@ def _windows(folds) -> list[DetachedCurve]:
     return out
 
 
+def three_solution_windows(p: Params) -> list[tuple[float, float, str]]:
+    """Every Ω-window of three solutions at p.gamma, ascending: (Ω_lo, Ω_hi, kind), kind
+    "inner" or "outer" (a closed curve: :func:`detached_curves`) or "s" (the main curve
+    bent over itself: its lower branch ends at Ω_lo going down, its upper at Ω_hi going up).
+    The ends are the folds, located to rounding."""
+    if p.gamma <= 0:
+        _check(p.mu, p.Omega0, p.zeta_s, p.zeta)
+        return []
+    _, pieces, c = _analyse(p.mu, p.Omega0, p.zeta_s, p.zeta)
+    folds = _folds_at(pieces, c, 0.75 * p.gamma)
+    out = []
+    for k in range(0, len(folds) - 1, 2):
+        (sa, ga), (sb, gb) = folds[k], folds[k + 1]
+        kind = "s" if ga != gb else ("inner" if ga < 0 else "outer")
+        out.append((math.sqrt(sa), math.sqrt(sb), kind))
+    return out
+
+
 def detached_curves(p: Params) -> list[DetachedCurve]:
     """The closed curves of the FRC at the given γ, each with its Ω-band and inner/outer kind."""
     if p.gamma <= 0:

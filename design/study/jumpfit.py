@@ -51,7 +51,7 @@ from .inputs import model_inputs, rig_with, unit
 from .lsq import (Solver, distinct_starts, intervals, merge_solutions, parse_box,
                   resolve_params, value_of)
 from .measured import cell_frequency, cell_number, check_drive_frequencies, check_label, read_table
-from .stepmodel import Labels, make_labels, params_of, roots_at
+from .stepmodel import Labels, make_labels, params_of
 
 JUMP_COLUMNS = ("sweep", "direction", "f_hz", "sd_hz", "sweep_direction")
 DEFAULT_SD = 0.05  # Hz: half the paper's 0.1 Hz step
@@ -157,25 +157,14 @@ CANDIDATES = {  # name -> (amplitude direction, sweep direction, words)
 
 
 def _main_low_fold(p, scale, window_hz) -> float | None:
-    """Ω of the lower fold of the main curve's bent resonance: where, going up, one main
-    root becomes three outside the isola band (refined on the amplitude relation)."""
-    from ..physics.hb import refine_folds
-    from ..physics.isola import isola_band
-    from types import SimpleNamespace
+    """Ω of the lower fold of the main curve's bent resonance: the first window of three
+    solutions that is not the inner detached curve's starting inside the window, going up
+    (its fold, exact: :func:`design.physics.isola.three_solution_windows`)."""
+    from ..physics.isola import three_solution_windows
 
     lo, hi = window_hz[0] / scale.f_s_hz, window_hz[1] / scale.f_s_hz
-    Om = np.linspace(lo, hi, 400)
-    R = roots_at(Om, SimpleNamespace(**vars(p)))
-    three = np.sum(np.isfinite(R), axis=1) == 3
-    band = isola_band(p)
-    if band is not None:
-        three &= ~((Om >= band[0] * (1 - 1e-6)) & (Om <= band[1] * (1 + 1e-6)))
-    k = np.flatnonzero(~three[:-1] & three[1:])
-    if not k.size:
-        return None
-    k = int(k[0]) + 1
-    O, _, ok = refine_folds(np.array([Om[k]]), np.array([math.sqrt(R[k, 0] * R[k, 1])]), p)
-    return float(O[0]) if bool(ok[0]) and abs(O[0] - Om[k]) < 2 * (Om[1] - Om[0]) else float(Om[k])
+    return next((float(a) for a, _, kind in three_solution_windows(p)
+                 if kind != "inner" and lo < a <= hi), None)
 
 
 def model_jumps(labels: Labels, rig: Rig, values: dict, window_hz) -> dict[str, dict]:
