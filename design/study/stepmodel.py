@@ -202,7 +202,7 @@ class InnerCurveLabels(Labels):
         :func:`~design.physics.response.inner_curve` since the converged balance's inner
         curve was added; on the Table 3 rig it puts the Neimark-Sacker points where
         :class:`MonodromyLabels` does to 1e-4 Hz and the lower fold 0.016 Hz higher, in
-        0.7 s instead of 20 ms)."""
+        0.5 s instead of 20 ms)."""
         from .inputs import rig_with
 
         if self.rig is None or values is None:
