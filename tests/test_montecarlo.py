@@ -238,3 +238,20 @@ def test_cli_on_dask_gives_the_serial_numbers(tmp_path):
     da, db = json.loads(a.read_text()), json.loads(b.read_text())
     assert da["monte_carlo"] == db["monte_carlo"]
     assert da["interval"] == db["interval"]  # the scan ran on Dask too
+
+
+def test_quantiles_over_invalid_samples_warn_nothing():
+    """Invalid rigs rank below every sample (-inf); a quantile that falls among them, or
+    between them and a valid one, is None, without numpy's invalid-value warning on stderr."""
+    import warnings
+
+    from design.study.montecarlo import _quantiles
+
+    m = np.array([np.nan] * 3 + [0.1, 0.2, 0.3, 0.4, 0.5] * 4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        q = _quantiles(m)
+    ranked = np.sort(np.where(np.isnan(m), -np.inf, m))
+    assert q["p05"] is None  # among the invalid samples (-inf + 0.1 (-inf + inf): NaN)
+    assert q["p50"] == float(np.percentile(ranked[3:], 100 * (0.5 * 22 - 3) / 19)) == 0.3
+    assert q["p95"] == 0.5

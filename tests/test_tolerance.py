@@ -182,3 +182,18 @@ def test_cli_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys, argv, fl
     err = capsys.readouterr().err
     assert rc == 2 and flag in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
+
+
+def test_cli_tolerance_problems_are_found_before_any_work(tmp_path, capsys):
+    """An input toleranced twice, or a tolerance file whose distribution is not a name: one
+    line, exit 2, before the scan prints anything (the duplicate was found only after it)."""
+    out = tmp_path / "tol.json"
+    bad = tmp_path / "tol.toml"
+    bad.write_text('[stretch]\ndistribution = ["normal"]\nstd = 1e-5\n')
+    for extra in (["--normal", "stretch=1e-5", "--uniform", "stretch=1%"], ["--tolerances", str(bad)]):
+        rc = main(["tolerance", str(MODELS_DIR / "table3.toml"), "--workers", "1", "--json",
+                   str(out), "--monte-carlo", "10"] + extra)
+        cap = capsys.readouterr()
+        assert rc == 2 and len(cap.err.strip().splitlines()) == 1 and "Traceback" not in cap.err
+        assert cap.out == "" and not out.exists()
+        assert ("toleranced once" in cap.err) if "--normal" in extra else ("distribution" in cap.err)

@@ -193,6 +193,10 @@ def _tolerances(args, rig):
         raise InputError("--monte-carlo", args.monte_carlo,
                          "needs tolerances: --tolerances FILE.toml, --normal NAME=STD or "
                          "--uniform NAME=HALF_WIDTH")
+    names = [t.param for t in tols]
+    dup = sorted({x for x in names if names.count(x) > 1})
+    if dup:  # before any work (the study would refuse it only after the scan)
+        raise InputError("--tolerances/--normal/--uniform", dup, "each input may be toleranced once")
     return tols
 
 

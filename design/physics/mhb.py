@@ -1127,6 +1127,12 @@ def mhb_frc(system, Omega, harmonics="auto", *, law=None, stability: bool = True
         Hc += 2
         ctx, curves, conv = _carry_curves(ctx, curves, Basis(harmonic_set(Hc), alias=sys.law.alias),
                                           wts_of)
+        if not math.isfinite(conv):  # an orbit was lost: each later H starts from its wreck
+            p = sys.params
+            raise BalanceNotConverged("--harmonics", "auto", f"the balance lost orbits of the "
+                                      f"traced curve at H = {Hc}: the response is too strongly "
+                                      f"nonlinear there to converge in harmonics (damping ratios "
+                                      f"zeta_s = {p.zeta_s:.2g}, zeta = {p.zeta:.2g})")
     t_trace = time.perf_counter()
     out = MHBFRC(params=sys.params, branches=[], Omega_range=(lo, hi), floquet=stability,
                  harmonics=Hc, law=sys.law.name, convergence=conv, system=sys, notes=notes)

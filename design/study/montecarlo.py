@@ -124,7 +124,7 @@ def load_tolerances(path: str | Path, rig: Rig) -> list[Tolerance]:
     out = []
     for name, spec in _flatten(data).items():
         dist = spec.get("distribution")
-        keys = DISTRIBUTIONS.get(dist)
+        keys = DISTRIBUTIONS.get(dist) if isinstance(dist, str) else None
         if keys is None:
             raise InputError(f"[{name}].distribution", dist,
                              f"must be one of {', '.join(DISTRIBUTIONS)}", src)
@@ -279,7 +279,10 @@ def _quantiles(m: np.ndarray) -> dict[str, float | None]:
     qs = {"p05": 5, "p25": 25, "p50": 50, "p75": 75, "p95": 95}
     out = {}
     for k, q in qs.items():
-        x = float(np.percentile(v, q)) if v.size else math.nan
+        # a quantile that interpolates with an invalid sample's -inf is NaN (inf - inf),
+        # which is None, as -inf is: no margin there (numpy's warning about it is no news)
+        with np.errstate(invalid="ignore"):
+            x = float(np.percentile(v, q)) if v.size else math.nan
         out[k] = x if math.isfinite(x) else None
     return out
 
