@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import re
 import shutil
 from dataclasses import asdict, is_dataclass
@@ -129,13 +130,15 @@ def default_checkpoint_root(output: str | Path | None) -> Path:
     if output:
         p = Path(output)
         stem = p.stem if p.suffix.lower() == ".json" else p.name
-        return p.with_name(stem + ".checkpoint")
+        return p.with_name(stem[:200] + ".checkpoint")  # within a folder's 255-byte names
     return Path(DEFAULT_ROOT)
 
 
 def check_checkpoint_root(root: str | Path, flag: str = "--checkpoint") -> Path:
     """Fail before any work if ``root`` cannot hold checkpoints (a file, or no parent)."""
     r = Path(root)
+    if len(os.fsencode(r.name)) > 255:
+        raise InputError(flag, str(root), "its name is longer than a folder allows (255 bytes)")
     if r.exists() and not r.is_dir():
         raise InputError(flag, str(root), "is a file; give a folder for the checkpoints")
     parent = r.parent if str(r.parent) else Path(".")

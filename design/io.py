@@ -72,6 +72,12 @@ def check_writable(path: str | Path | None, flag: str = "output") -> Path | None
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(flag, str(path), "its folder does not exist")
+    try:
+        limit = os.pathconf(parent, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):  # no pathconf (Windows) or no such name
+        limit = 255
+    if len(os.fsencode(p.name)) > limit:
+        raise InputError(flag, str(path), f"its name is longer than the folder allows ({limit} bytes)")
     if p.is_dir():
         raise InputError(flag, str(path), "is a folder; give a file name")
     probe_folder(parent, flag, str(path))
@@ -106,7 +112,9 @@ def _create_temporary(path: Path) -> tuple[int, Path]:
         mode = None
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
     for _ in range(100):
-        tmp = path.parent / f".{path.name}.{secrets.token_hex(6)}.tmp"
+        # at most 120 characters of the name: a long (valid) name plus the prefix and the
+        # suffix would pass the folder's limit (255 bytes) and fail only after the work
+        tmp = path.parent / f".{path.name[:120]}.{secrets.token_hex(6)}.tmp"
         try:
             fd = os.open(tmp, flags, 0o666)
         except FileExistsError:

@@ -373,11 +373,13 @@ def toml_number(v: float) -> str:
     return s
 
 
-def rig_to_toml(rig: Rig) -> str:
+def rig_to_toml(rig: Rig, *, exact: bool = False) -> str:
     """Write a rig back as TOML (the inverse of :func:`load_rig`), numbers by
-    :func:`toml_number`."""
+    :func:`toml_number`, or, if the file read back would not be a valid rig (a free length
+    within 1e-12 of the length written as the length: a slack line), every number exactly
+    (``exact``: Python's shortest round-trip repr)."""
     a = rig.attachment
-    _n = toml_number
+    _n = _exact_number if exact else toml_number
     lines = [f"name = {json.dumps(rig.name)}", "", "[shaker]"]
     s = rig.shaker
     lines += [f"mass = {_n(s.mass)}  # kg", f"stiffness = {_n(s.stiffness)}  # N/m",
@@ -401,7 +403,21 @@ def rig_to_toml(rig: Rig) -> str:
     if g.plane_spacing is not None:
         lines.append(f"plane_spacing = {_n(g.plane_spacing)}  # m")
     lines += [f'shaker_axis = "{g.shaker_axis}"', f"gravity = {_n(g.gravity)}  # m/s²", ""]
-    return "\n".join(lines)
+    text = "\n".join(lines)
+    if not exact:
+        import tomllib
+
+        try:
+            rig_from_dict(tomllib.loads(text), name=rig.name)
+        except InputError:  # rounding made it invalid; the exact numbers are the rig's own
+            return rig_to_toml(rig, exact=True)
+    return text
+
+
+def _exact_number(v: float) -> str:
+    """A float exactly as stored (the shortest repr that reads back to the same double)."""
+    s = repr(float(v))
+    return s if any(ch in s for ch in ".en") else s + ".0"  # inf, nan; 1e-05 is TOML too
 
 
 def with_changes(rig: Rig, **changes: Any) -> Rig:

@@ -248,6 +248,16 @@ def test_fit_shaker_writes_a_shaker_file_propose_reads(tmp_path, capsys):
     assert png.exists()
     rc, _, err = _run(["fit", "--shaker", bare, "--out", bare], capsys)
     assert rc == 2 and "input file" in err
+    # a shaker file the reader refuses (a force of 1e-20 N, no physical value): one line and
+    # no output at all (the JSON and the plot were written before the file was checked)
+    tiny = tmp_path / "tiny.csv"
+    write_sweeps(tiny, [Sweep("up", f, np.abs(shaker_acceleration(f, 0.32, 1.37e4, 1.96, 1e-20)),
+                              force_n=np.full(f.size, 1e-20))], {})
+    out2, js2, png2 = tmp_path / "s2.toml", tmp_path / "s2.json", tmp_path / "s2.png"
+    rc, _, err = _run(["fit", "--shaker", tiny, "--out", out2, "--json", js2, "--plot", png2],
+                      capsys)
+    assert rc == 2 and "shaker.force = 1e-20" in err and len(err.strip().splitlines()) == 1
+    assert not any(p.exists() for p in (out2, js2, png2))
 
 
 def test_data_from_sweep_csv_is_read_by_compare(tmp_path, capsys):

@@ -56,3 +56,22 @@ def test_rewriting_a_file_keeps_its_mode(tmp_path, umask):
     os.chmod(p, 0o600)
     atomic_write_text(p, "two\n")
     assert p.read_text() == "two\n" and _mode(p) == 0o600
+
+
+def test_the_longest_names_a_folder_allows_are_written_and_longer_ones_refused_up_front(tmp_path):
+    """A 250-character name is written (its temporary name is bounded: the name, a prefix
+    and a suffix passed the folder's 255 bytes and failed after the work); a 256-character
+    one is refused by check_writable before any work, naming the flag; the default
+    checkpoint folder beside a long JSON name stays within the limit."""
+    from design.checkpoint import default_checkpoint_root
+    from design.errors import InputError
+    from design.io import check_writable
+
+    long = tmp_path / ("a" * 245 + ".json")
+    assert check_writable(long, "--json") == long
+    write_json(long, {"a": 1.0}, provenance({}))
+    assert [p.name for p in tmp_path.iterdir()] == [long.name]
+    with pytest.raises(InputError) as e:
+        check_writable(tmp_path / ("b" * 252 + ".png"), "--plot")
+    assert e.value.field == "--plot" and "longer than the folder allows" in str(e.value)
+    assert len(default_checkpoint_root(long).name) <= 255

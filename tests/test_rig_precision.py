@@ -35,3 +35,20 @@ def test_rig_files_carry_the_precision_of_their_inputs(tmp_path, table3):
             assert w == v, (v, s)
     assert [toml_number(v) for v in (0.0045000000000000005, 1 / 600, 3e9, 5e-05, 13700.0)] == \
         ["0.0045", "0.001666666666667", "3e9", "5e-5", "13700.0"]
+
+
+def test_a_free_length_next_to_the_length_is_written_exactly(tmp_path, table1):
+    """A direct rig whose l0 lies within 1e-12 of l (a fitted tap test's, say) would read
+    back slack with 12 digits (0.034 = l): the file then carries every number exactly."""
+    import dataclasses
+
+    a = dataclasses.replace(table1.attachment, free_length=table1.attachment.length * (1 - 3e-13))
+    rig = dataclasses.replace(table1, attachment=a)
+    text = rig_to_toml(rig)
+    f = tmp_path / "r.toml"
+    f.write_text(text)
+    back = load_rig(f)
+    assert back.attachment.free_length == a.free_length < back.attachment.length
+    assert back == dataclasses.replace(rig, name=back.name)
+    assert rig_to_toml(table1) == rig_to_toml(table1, exact=False)  # as typed otherwise
+    assert "length = 0.034  # m" in rig_to_toml(table1)

@@ -164,10 +164,11 @@ def _fitted_toml(fitted, comments: list[str]) -> str:
     return "\n".join(f"# {line}" for line in comments) + "\n" + rig_to_toml(fitted)
 
 
-def _write_rig(args, fitted, what: str, lines: list[str], prov: dict) -> None:
+def _rig_text(args, fitted, what: str, lines: list[str], prov: dict) -> str:
+    """The fitted rig file's text, validated as the rig reader would (before any output is
+    written: a fitted value the reader refuses leaves no JSON or plot behind either)."""
     import json
 
-    from ..io import atomic_write_text
     from ..rig import rig_from_dict
     import tomllib
 
@@ -177,8 +178,7 @@ def _write_rig(args, fitted, what: str, lines: list[str], prov: dict) -> None:
     short |= {k: prov.get(k) for k in ("command", "git_commit", "versions", "created_utc", "seed")}
     text = _fitted_toml(fitted, [what] + lines + [json.dumps(short)])
     rig_from_dict(tomllib.loads(text), name=Path(args.out).stem, source=args.out)  # valid
-    atomic_write_text(args.out, text)
-    c.echo(f"fitted rig: {args.out}")
+    return text
 
 
 def _param_lines(params: dict) -> list[str]:
@@ -293,17 +293,22 @@ def run(args) -> int:
         out = res.to_json() | {"fitted_rig": fitted.to_dict()}
         what = f"Rig with k1 (stretch) and c1 from the tap test in {args.ringdown} (isola-rig fit --ringdown)."
         fig = plots.plot_ringdown_fit(rd, res) if args.plot else None
+    rig_text = None
+    if args.out:
+        from dataclasses import replace
+
+        rig_text = _rig_text(args, replace(fitted, name=f"{rig.name}_fitted"), what, lines, prov)
     if args.json:
         c.emit_json(args, out, inputs, args.seed)
         c.echo(f"JSON: {args.json}")
     if fig is not None:
         save_figure(fig, args.plot, prov)
         c.echo(f"plot: {args.plot}")
-    if args.out:
-        from dataclasses import replace
+    if rig_text is not None:
+        from ..io import atomic_write_text
 
-        fitted = replace(fitted, name=f"{rig.name}_fitted")
-        _write_rig(args, fitted, what, lines, prov)
+        atomic_write_text(args.out, rig_text)
+        c.echo(f"fitted rig: {args.out}")
     return 0
 
 
@@ -362,7 +367,7 @@ def _run_ringdown(args, rig):
 def _run_shaker(args) -> int:
     from ..io import provenance, save_figure
     from ..study.catalogue import load_shaker
-    from ..study.fit_shaker import fit_shaker, write_shaker_file
+    from ..study.fit_shaker import fit_shaker, shaker_file_text
     from ..study.measured import read_sweeps
 
     data = read_sweeps(args.shaker)
@@ -383,6 +388,10 @@ def _run_shaker(args) -> int:
     inputs = c.file_inputs(shaker_data=args.shaker, base=args.base) | {"mass": args.mass,
                                                                        "force": args.force}
     prov = provenance(inputs)
+    # the shaker file's text first, validated as the shaker reader would: a fitted value it
+    # refuses leaves no JSON or plot behind either
+    shaker_text = (shaker_file_text(args.out, res, base=base, prov=prov,
+                                    protect=(args.shaker, args.base)) if args.out else None)
     if args.json:
         c.emit_json(args, res.to_json(), inputs)
         c.echo(f"JSON: {args.json}")
@@ -394,7 +403,9 @@ def _run_shaker(args) -> int:
 
         save_figure(plot_shaker_fit(res, data), args.plot, prov)
         c.echo(f"plot: {args.plot}")
-    if args.out:
-        write_shaker_file(args.out, res, base=base, prov=prov, protect=(args.shaker, args.base))
+    if shaker_text is not None:
+        from ..io import atomic_write_text
+
+        atomic_write_text(args.out, shaker_text[0])
         c.echo(f"shaker file: {args.out}")
     return 0

@@ -450,16 +450,13 @@ def _toml_str(s: str) -> str:
     return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def write_shaker_file(path: str | Path, fit: ShakerFit, *, base=None, prov: dict | None = None,
-                      protect: tuple = ()) -> Any:
-    """Write the fitted shaker file atomically; never over one of the ``protect`` inputs.
-
-    The text is validated by the shaker-file reader before it is written (a fitted force
-    above the base's rated force is refused there). Returns the :class:`ShakerSpec`.
-    """
+def shaker_file_text(path: str | Path, fit: ShakerFit, *, base=None, prov: dict | None = None,
+                     protect: tuple = ()) -> tuple[str, Any]:
+    """(text, :class:`ShakerSpec`) of the fitted shaker file for ``path``, validated by the
+    shaker-file reader (a fitted force above the base's rated force is refused there);
+    never one of the ``protect`` inputs. Nothing is written."""
     import json
 
-    from ..io import atomic_write_text
     from .catalogue import shaker_from_dict
 
     path = Path(path)
@@ -470,9 +467,19 @@ def write_shaker_file(path: str | Path, fit: ShakerFit, *, base=None, prov: dict
     if prov is not None:
         comments += json.dumps(prov).splitlines()
     text = shaker_toml(fit, base, comments=comments)
-    spec = shaker_from_dict(tomllib.loads(text), name=path.stem, source=str(path))
+    return text, shaker_from_dict(tomllib.loads(text), name=path.stem, source=str(path))
+
+
+def write_shaker_file(path: str | Path, fit: ShakerFit, *, base=None, prov: dict | None = None,
+                      protect: tuple = ()) -> Any:
+    """Write the fitted shaker file atomically (:func:`shaker_file_text`, then the write);
+    returns the :class:`ShakerSpec`."""
+    from ..io import atomic_write_text
+
+    text, spec = shaker_file_text(path, fit, base=base, prov=prov, protect=protect)
     atomic_write_text(path, text)
     return spec
 
 
-__all__ = ["ShakerFit", "fit_shaker", "shaker_acceleration", "shaker_toml", "write_shaker_file"]
+__all__ = ["ShakerFit", "fit_shaker", "shaker_acceleration", "shaker_toml", "shaker_file_text",
+           "write_shaker_file"]
