@@ -114,6 +114,19 @@ def read_text_file(path: str | Path, field: str) -> str:
         raise InputError(field, str(path), f"cannot be read ({exc.strerror or exc})") from None
 
 
+def check_input_file(path: str | Path, field: str, missing: str = "no such file") -> None:
+    """An input file that exists and is a file: one InputError naming ``field`` otherwise (a
+    folder is named as one, not as missing)."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise InputError(field, str(path), "is a folder; give a file")
+        if not path.is_file():
+            raise InputError(field, str(path), missing)
+    except OSError as exc:  # a name too long, say
+        raise InputError(field, str(path), f"cannot be read ({exc.strerror or exc})") from None
+
+
 def read_toml(path: str | Path, field: str, missing: str = "no such file") -> tuple[dict, str]:
     """Parse a TOML input file; a missing or unparsable file is one InputError naming ``field``.
 
@@ -121,8 +134,7 @@ def read_toml(path: str | Path, field: str, missing: str = "no such file") -> tu
     """
     path = Path(path)
     src = str(path)
-    if not path.is_file():
-        raise InputError(field, src, missing)
+    check_input_file(path, field, missing)
     text = read_text_file(path, field)
     try:
         return tomllib.loads(text), src

@@ -134,6 +134,11 @@ def test_fit_never_writes_over_its_input(sweeps_csv, tmp_path, capsys):
      "--params = 'stretch': needs DATA.csv (stepped sines) or --jumps; the tap-test fit"),
     (["fit", "--shaker", "S", "--seed", "3"], "--seed = 3: needs DATA.csv (stepped sines) or "
                                               "--jumps; the bare-shaker fit (--shaker)"),
+    # found by a review: a flag ignored without the column it needs, labels naming a law the
+    # --law contradicts, a step of a kilohertz
+    (["fit", TABLE3, "DATA", "--reference-temperature", "25"], "needs a temperature_c column"),
+    (["fit", TABLE3, "DATA", "--labels", "mhb:cubic", "--law", "exact"], "contradicts --labels"),
+    (["fit", TABLE3, "--jumps", "J", "--step", "1000"], "--step = 1000.0: must be at most 5 Hz"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(args, msg, sweeps_csv, tmp_path, capsys):
     args = [sweeps_csv if a == "DATA" else tmp_path / "x.csv" if a in ("J", "S") else a for a in args]

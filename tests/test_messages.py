@@ -86,6 +86,27 @@ def test_no_input_says_what_to_give(capsys, cmd, flags):
     assert err.startswith(f"isola-rig {cmd}: error: missing --Omega0 ") and flags in err
 
 
+@pytest.mark.parametrize("cmd", ["frc", "isola"])
+def test_a_rig_file_and_dimensionless_flags_name_the_flags_given(capsys, cmd):
+    rig = str(MODELS_DIR / "table3.toml")
+    assert main([cmd, rig, "--gamma", "0.01"]) == 2
+    assert _one_line(capsys) == (f"isola-rig {cmd}: error: --gamma = 0.01: give either a RIG "
+                                 "file or dimensionless parameters, not both\n")
+    assert main([cmd, rig, "--mu", "0.1", "--zeta", "0.01"]) == 2
+    assert _one_line(capsys).startswith(f"isola-rig {cmd}: error: --mu --zeta = [0.1, 0.01]: ")
+
+
+@pytest.mark.parametrize("argv, field", [
+    (["params", "FOLDER"], "RIG"),
+    (["compare", str(MODELS_DIR / "table3.toml"), "FOLDER"], "DATA"),
+    (["drift", str(MODELS_DIR / "table3.toml"), "--catalogue", "FOLDER"], "--catalogue"),
+])
+def test_a_folder_given_as_an_input_file_is_named_a_folder(tmp_path, capsys, argv, field):
+    argv = [str(tmp_path) if a == "FOLDER" else a for a in argv]
+    assert main(argv) == 2
+    assert _one_line(capsys).endswith(f"error: {field} = {str(tmp_path)!r}: is a folder; give a file\n")
+
+
 def test_sweep_says_it_removed_its_checkpoint(tmp_path, capsys):
     js = tmp_path / "s.json"
     assert main(["sweep", str(MODELS_DIR / "table3.toml"), "--from", "25", "--to", "25.2",

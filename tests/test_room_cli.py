@@ -123,6 +123,10 @@ def test_drift_json_plot_and_what_a_lab_reads(tmp_path, capsys):
     (["drift", RIG, "--line-material", "silk"], "--line-material"),
     (["drift", RIG, "--times", "1"], "--times"),
     (["tolerance", RIG, "--param", "hours", "--range", "-1", "10"], "--range"),
+    # the room's scans keep to the limits of the room's flags (below absolute zero, 150 %RH)
+    (["tolerance", RIG, "--param", "temperature", "--range", "-1000", "1000"], "within ±30 K"),
+    (["tolerance", RIG, "--param", "humidity", "--range", "-100", "100"], "within 0-100 %RH"),
+    (["tolerance", RIG, "--param", "hours", "--range", "1", "1e6"], "at most 1000 h"),
     (["tolerance", RIG, "--param", "temperature", "--container-material", "tin"],
      "--container-material"),
 ])

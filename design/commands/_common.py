@@ -34,6 +34,16 @@ _DIMENSIONLESS_FLAGS = {"mu": "--mu", "Omega0": "--Omega0", "gamma": "--gamma",
                         "zeta_s": "--zeta-s", "zeta": "--zeta"}
 
 
+def refuse_dimensionless_with_rig(args) -> None:
+    """A rig file and dimensionless flags both given: one line naming the flags given."""
+    given = [(f, getattr(args, n)) for n, f in _DIMENSIONLESS_FLAGS.items()
+             if getattr(args, n, None) is not None]
+    if given:
+        raise InputError(" ".join(f for f, _ in given), given[0][1] if len(given) == 1 else
+                         [v for _, v in given], "give either a RIG file or dimensionless "
+                         "parameters, not both")
+
+
 def require_dimensionless(args, names=tuple(_DIMENSIONLESS_FLAGS)) -> None:
     """Without a rig file every dimensionless flag in ``names`` is needed; if any is missing,
     one line that leads with what to give (all of them missing: ``no input: ...``)."""

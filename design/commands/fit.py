@@ -115,6 +115,10 @@ _FIT = {"data": "the stepped-sine fit", "jumps": "the jump fit", "ringdown": "th
 def _flags(args, mode: str) -> None:
     """A flag of another kind of data is an error (it would be silently ignored); the others
     get their defaults."""
+    if (args.labels or "").startswith("mhb:") and args.law is not None \
+            and args.law != args.labels.split(":", 1)[1]:
+        raise InputError("--law", args.law, f"contradicts --labels {args.labels} (which names "
+                         f"its law); give one of them")
     if mode == "jumps" and args.labels not in (None, "mhb"):
         # the jump fit's model is the labels' boundaries alone: only mhb takes the law
         c.check_unused(args, ("law",), "--labels mhb with --jumps",
@@ -206,6 +210,9 @@ def _run_sweeps(args, rig):
     from ..study.measured import read_sweeps
 
     data = read_sweeps(args.data)
+    if args.reference_c is not None and not all(s.temperature_c is not None for s in data.sweeps):
+        raise InputError("--reference-temperature", args.reference_c, f"needs a temperature_c "
+                         f"column in {args.data}; without it the flag would be ignored")
     cat = load_catalogue(args.catalogue) if args.catalogue else load_catalogue()
     materials = None
     if all(s.temperature_c is not None for s in data.sweeps):

@@ -76,9 +76,7 @@ def _inputs(args):
         raise InputError("--points", args.points, "must be between 10 and 200000")
     dims = [args.mu, args.Omega0, args.gamma, args.zeta_s, args.zeta]
     if args.rig is not None:
-        if any(v is not None for v in dims):
-            raise InputError("--mu/--Omega0/...", "given", "give either a RIG file or dimensionless "
-                             "parameters, not both")
+        c.refuse_dimensionless_with_rig(args)
         c.check_unused(args, _OMEGA_FLAGS, "dimensionless input (--mu --Omega0 --gamma "
                        "--zeta-s --zeta)", "with a rig file give --fmin/--fmax (Hz)")
         rig = load_rig(args.rig)

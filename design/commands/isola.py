@@ -85,12 +85,9 @@ def _print_mhb(out) -> None:
 
 def run(args) -> int:
     c.check_outputs(args, "json")
-    dims = [args.mu, args.Omega0, args.gamma, args.zeta_s, args.zeta]
     H, law = c.balance_options(args, args.rig is not None)
     if args.rig is not None:
-        if any(v is not None for v in dims):
-            raise InputError("--mu/--Omega0/...", "given",
-                             "give either a RIG file or dimensionless parameters, not both")
+        c.refuse_dimensionless_with_rig(args)
         out, inputs = _rig_region(args, H, law)
     else:
         out, inputs = _dimensionless_region(args, H)

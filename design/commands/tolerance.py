@@ -181,6 +181,26 @@ def _print_sensitivity(sens, rig) -> None:
                    "".join(f"{row['d'].get(y, float('nan')):11.3g}" for y in keys))
 
 
+def _check_room_range(param: str, bounds, box) -> None:
+    """--range of a room variable within the limits of the room's own flags (the box's): ΔT
+    within ±MAX_TEMPERATURE of assembly, the humidity within 0-100 %RH, hours up to
+    MAX_HOURS (the library scans any range it is given)."""
+    from ..study.environment import MAX_HOURS, MAX_TEMPERATURE
+
+    lo, hi = bounds
+    if param == "temperature" and max(-lo, hi) > MAX_TEMPERATURE:
+        raise InputError("--range", list(bounds), f"ΔT must lie within ±{MAX_TEMPERATURE:g} K of "
+                         "the temperature at assembly (the material data hold near room "
+                         "temperature)")
+    rh = box.assembly_humidity
+    if param == "humidity" and (lo < -rh or hi > 100.0 - rh):
+        raise InputError("--range", list(bounds), f"ΔRH must keep the humidity within 0-100 %RH: "
+                         f"{-rh:g} to {100.0 - rh:g} %RH from the {rh:g} %RH at assembly")
+    if param == "hours" and hi > MAX_HOURS:
+        raise InputError("--range", list(bounds), f"must end at most {MAX_HOURS:g} h after "
+                         "assembly (the horizon of the lines' relaxation law here)")
+
+
 def _tolerances(args, rig):
     from ..study.montecarlo import load_tolerances, parse_tolerance_flag
 
@@ -361,6 +381,8 @@ def run(args) -> int:
     args.span, patch = _scan_options(args, rig, room_param, patch)
     if room_param in ENV_PARAMS or args.sensitivity:
         room = room_from_args(args)
+        if bounds is not None and room_param in ENV_PARAMS:
+            _check_room_range(room_param, bounds, room[1])
     else:
         room = None
         check_room_unused(args, "--sensitivity or a room parameter (--param temperature|"

@@ -148,6 +148,8 @@ def write_jumps(path: str | Path, jumps: Sequence[MeasuredJump], prov: dict) -> 
 # The model's jumps
 # ----------------------------------------------------------------------------------------
 
+MAX_STEP = 5.0  # Hz, the largest --step: a stepped sine's step is a fraction of a hertz
+
 CANDIDATES = {  # name -> (amplitude direction, sweep direction, words)
     "isola_up": ("up", "up", "the detached curve's lower branch ends going up"),
     "isola_down": ("up", "down", "the detached curve's lower branch ends going down"),
@@ -290,6 +292,9 @@ def fit_jumps(rig: Rig, data: JumpData, params: Sequence[str] | str = ("stretch"
             raise InputError(name, v, "must be a finite number >= 0 (Hz)")
     if not sd > 0:
         raise InputError("--jump-sd", sd, "must be positive (Hz)")
+    if step_hz > MAX_STEP:
+        raise InputError("--step", step_hz, f"must be at most {MAX_STEP:g} Hz (a stepped sine's "
+                         "frequency step)")
     names = resolve_params(rig, params)
     bx = parse_box(rig, names, box)
     lab = make_labels(labels, rig)

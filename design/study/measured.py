@@ -43,7 +43,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
-from ..errors import InputError, read_text_file
+from ..errors import InputError, check_input_file, read_text_file
 
 G0 = 9.80665  # m/s² per g (standard gravity, exact by definition)
 
@@ -157,8 +157,7 @@ def read_table(path: str | Path, allowed: Sequence[str], *, field: str = "DATA",
     known, distinct column names, then rows with as many fields as the header."""
     path = Path(path)
     src = str(path)
-    if not path.is_file():
-        raise InputError(field, src, "no such file")
+    check_input_file(path, field)
     text = read_text_file(path, field)
     header: list[str] | None = None
     header_line = 0
