@@ -139,6 +139,8 @@ def test_fit_never_writes_over_its_input(sweeps_csv, tmp_path, capsys):
     (["fit", TABLE3, "DATA", "--reference-temperature", "25"], "needs a temperature_c column"),
     (["fit", TABLE3, "DATA", "--labels", "mhb:cubic", "--law", "exact"], "contradicts --labels"),
     (["fit", TABLE3, "--jumps", "J", "--step", "1000"], "--step = 1000.0: must be at most 5 Hz"),
+    (["fit", "--shaker", "S", "--mass", "1e300"], "--mass = 1e+300: is no physical value (kg)"),
+    (["fit", "--shaker", "S", "--force", "1e-300"], "--force = 1e-300: is no physical value (N)"),
 ])
 def test_bad_input_is_one_line_exit_2_and_nothing_written(args, msg, sweeps_csv, tmp_path, capsys):
     args = [sweeps_csv if a == "DATA" else tmp_path / "x.csv" if a in ("J", "S") else a for a in args]

@@ -374,9 +374,11 @@ def _run_ringdown(args, rig):
 def _run_shaker(args) -> int:
     from ..io import provenance, save_figure
     from ..study.catalogue import load_shaker
-    from ..study.fit_shaker import fit_shaker, shaker_file_text
+    from ..study.fit_shaker import check_known, fit_shaker, shaker_file_text
     from ..study.measured import read_sweeps
 
+    check_known("mass", args.mass)  # the flags before the files
+    check_known("force", args.force)
     data = read_sweeps(args.shaker)
     base = load_shaker(args.base) if args.base else None
     res = fit_shaker(data, mass=args.mass, force=args.force)

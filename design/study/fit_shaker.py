@@ -268,9 +268,15 @@ def _free_and_fixed(pts: _Points, mass, force) -> tuple[list[str], dict[str, flo
     return free, fixed, src
 
 
-def _check_number(name: str, v) -> None:
+def check_known(name: str, v) -> None:
+    """A given mass or force: positive and of a rig file's physical magnitude (--mass 1e300
+    gave a fit of stiffness 4e304 and zeta_s 0)."""
     if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-        raise InputError(name, v, f"must be a positive number ({UNITS[name]})")
+        raise InputError(f"--{name}", v, f"must be a positive number ({UNITS[name]})")
+    if v is not None:
+        from ..rig import si_number
+
+        si_number(f"--{name}", v, None, UNITS[name], positive=True)
 
 
 def fit_shaker(data: MeasuredData, *, mass: float | None = None, force: float | None = None,
@@ -282,8 +288,8 @@ def fit_shaker(data: MeasuredData, *, mass: float | None = None, force: float | 
     """
     from scipy.optimize import least_squares
 
-    _check_number("mass", mass)
-    _check_number("force", force)
+    check_known("mass", mass)
+    check_known("force", force)
     pts = _points(data, use_phase, unsettled_weight)
     free, fixed, fsrc = _free_and_fixed(pts, mass, force)
     n_res = pts.f_hz.size * (2 if pts.phase is not None else 1)
@@ -482,4 +488,4 @@ def write_shaker_file(path: str | Path, fit: ShakerFit, *, base=None, prov: dict
 
 
 __all__ = ["ShakerFit", "fit_shaker", "shaker_acceleration", "shaker_toml", "shaker_file_text",
-           "write_shaker_file"]
+           "write_shaker_file", "check_known"]
