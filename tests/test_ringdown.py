@@ -145,6 +145,11 @@ def test_csv_round_trip_and_bad_input(built, tmp_path):
         (head + "0.06,nan\n", "line 62, column acc"),
         (head + "0.059,1\n", "line 62, column t_s"),
         ("t_s,acc\n0,1\n0.001,1\n", "at least 50"),
+        # a time column in other units than seconds (found by a review: overflow warnings)
+        ("t_s,acc\n" + "".join(f"{k * 1e297},{math.cos(k / 10)}\n" for k in range(60)),
+         "sampling interval 1e\\+297 s"),
+        ("t_s,acc\n" + "".join(f"{k * 1e-300},{math.cos(k / 10)}\n" for k in range(60)),
+         "is no accelerometer record's"),
     ]
     for text, what in cases:
         q = tmp_path / "bad.csv"
@@ -167,3 +172,6 @@ def test_fit_refuses_what_it_cannot_do(built):
         fit_ringdown(rd, built, max_shift=1e-9)  # the shift never falls that far in 3 s
     with pytest.raises(InputError, match="samples"):
         fit_ringdown(rd, built, t_start=2.99)
+    flat = type(rd)(rd.t_s, np.zeros_like(rd.acc), source="flat.csv")  # the file is named
+    with pytest.raises(InputError, match="flat.csv': has 0 clear peaks"):
+        fit_ringdown(flat, built)

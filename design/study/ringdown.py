@@ -86,6 +86,9 @@ class RingDown:
         self.acc = np.asarray(self.acc, dtype=float)
 
 
+DT_RANGE = (1e-7, 1.0)  # s, the median sampling interval of a tap test's record (10 MHz .. 1 Hz)
+
+
 def read_ringdown(path: str | Path) -> RingDown:
     """Read a ring-down CSV (``t_s``, ``acc`` m/s² or ``acc_g`` g; '#' comments).
 
@@ -119,6 +122,11 @@ def read_ringdown(path: str | Path) -> RingDown:
     if len(ts) < MIN_POINTS:
         raise InputError("DATA", src, f"has {len(ts)} samples; a ring-down needs at least "
                          f"{MIN_POINTS}")
+    dt = float(np.median(np.diff(ts)))
+    if not DT_RANGE[0] <= dt <= DT_RANGE[1]:
+        raise InputError("column t_s", f"sampling interval {dt:.3g} s", f"is no accelerometer "
+                         f"record's (between {DT_RANGE[0]:g} and {DT_RANGE[1]:g} s; t_s is in "
+                         f"seconds)", src)
     return RingDown(np.array(ts), np.array(acc), np.array(lines), src, t.comments)
 
 
@@ -210,13 +218,13 @@ def _peaks(t, a, omega, floor):
     return t[idx] + s * dt, y1 - 0.25 * (y0 - y2) * s
 
 
-def log_decrement(t, a, omega, floor) -> tuple[float, float, np.ndarray, np.ndarray]:
+def log_decrement(t, a, omega, floor, source: str | None = None) -> tuple[float, float, np.ndarray, np.ndarray]:
     """σ (1/s) and the amplitude at t[0] from the successive positive peaks: a straight line
     through ln(peak) against time (the log decrement δ = σ·2π/ω_d, averaged)."""
     tp, ap = _peaks(t, a, omega, floor)
     if tp.size < 3:
-        raise InputError("DATA", None, f"has {tp.size} clear peaks above the noise; a ring-down "
-                         "fit needs several cycles of decay")
+        raise InputError("DATA", source, f"has {tp.size} clear peaks above the noise; a "
+                         "ring-down fit needs several cycles of decay")
     slope, icpt = np.polyfit(tp - t[0], np.log(ap), 1)
     return max(-slope, 1e-6 * omega), math.exp(icpt), tp, ap
 
@@ -343,10 +351,10 @@ def _auto_start(rd: RingDown) -> float:
     return float(rd.t_s[min(i + 1, rd.t_s.size - 1)])
 
 
-def _starts(t, a, floor):
+def _starts(t, a, floor, source: str | None = None):
     """(σ, ω_d, β) from the FFT peak, the log decrement and the peak-to-peak frequencies."""
     w_fft = fft_peak(t, a)
-    sig, amp, tp, _ = log_decrement(t, a - np.median(a), w_fft, max(5 * floor, 1e-300))
+    sig, amp, tp, _ = log_decrement(t, a - np.median(a), w_fft, max(5 * floor, 1e-300), source)
     tm = 0.5 * (tp[1:] + tp[:-1]) - t[0]
     wk = 2 * math.pi / np.diff(tp)
     beta, wd = 0.0, w_fft
@@ -390,7 +398,7 @@ def fit_ringdown(rd: RingDown, rig=None, *, mass: float | None = None, mass_sd: 
                          f"{MIN_POINTS} are needed")
     t, a = rd.t_s[sel], rd.acc[sel]
     floor = _noise_floor(a)
-    st = _starts(t, a, floor)
+    st = _starts(t, a, floor, rd.source)
     free = [0, 1, 2, 3, 4, 5] if model == "backbone" else [0, 1, 2, 3, 4]
     p = np.array([0.0, 0.0, 0.0, st["sigma"], st["omega_d"], st["beta"]])
     # the window starts where the start estimates put the frequency shift at max_shift
