@@ -90,7 +90,13 @@ HEAD = "sweep,f_hz,acc\n"
     ("sweep,f_hz,acc,force_n\na,20,1,1.8\na,21,1,\n", "line 3, column force_n", "missing"),
     ("sweep,f_hz,acc,phase_deg\na,20,1,x\na,21,1,3\n", "line 2, column phase_deg", "number"),
     ("sweep,f_hz,acc,temperature_c\na,20,1,20\na,21,1,-300\n", "line 3, column temperature_c",
-     "at least -273.15"),
+     "at least -50 (°C); a laboratory's temperature"),
+    # a unit or typing slip, not a measurement (found by a review)
+    ("sweep,f_hz,acc,temperature_c\na,20,1,20\na,21,1,5000\n", "line 3, column temperature_c",
+     "at most 100 (°C)"),
+    (HEAD + "a,20,1\na,21,1e300\n", "line 3, column acc", "at most 1e+06 (m/s²)"),
+    ("sweep,f_hz,acc_g\na,20,1\na,21,1e300\n", "line 3, column acc_g", "(g)"),
+    ("sweep,f_hz,acc,force_n\na,20,1,1.8\na,21,1,1e9\n", "line 3, column force_n", "at most 100000 (N)"),
 ])
 def test_bad_input_is_one_error_naming_line_and_column(tmp_path, text, where, what):
     with pytest.raises(InputError) as exc:

@@ -201,7 +201,7 @@ def _check_header(cells: list[str], lineno: int, allowed: Sequence[str], src: st
 
 def cell_number(text: str, lineno: int, col: str, src: str, unit: str, *,
                 positive: bool = False, minimum: float | None = None,
-                what: str = "") -> float:
+                maximum: float | None = None, what: str = "") -> float:
     """A finite number from a cell; errors name the line and the column."""
     where = f"line {lineno}, column {col}"
     if text == "":
@@ -216,6 +216,8 @@ def cell_number(text: str, lineno: int, col: str, src: str, unit: str, *,
         raise InputError(where, text, f"must be positive ({unit}){what}", src)
     if minimum is not None and v < minimum:
         raise InputError(where, text, f"must be at least {minimum:g} ({unit}){what}", src)
+    if maximum is not None and v > maximum:
+        raise InputError(where, text, f"must be at most {maximum:g} ({unit}){what}", src)
     return v
 
 
@@ -225,6 +227,11 @@ def cell_number(text: str, lineno: int, col: str, src: str, unit: str, *,
 # (1e308 Hz ended in a math domain error). Against a rig the analysis's own drive range
 # applies besides (:func:`check_drive_frequencies`).
 F_HZ_RANGE = (1e-3, 1e5)
+# Beyond these a cell is a unit or typing slip, not a measurement (found by a review: acc =
+# 1e300 was fitted, pinned to the box's edge; temperature_c = 5000 °C and -273.15 °C read):
+ACC_MAX = 1e6  # m/s², 100 000 g: no shaker test of a suspended tube comes near it
+FORCE_MAX = 1e5  # N, the largest electrodynamic shakers' rated force
+T_RANGE_C = (-50.0, 100.0)  # °C, a laboratory's air (the room model holds within ±30 K)
 
 
 def cell_frequency(text: str, lineno: int, col: str, src: str) -> float:
@@ -260,18 +267,20 @@ def _parse_row(lineno: int, cells: list[str], header: list[str], acc_col: str,
     out: dict[str, Any] = {"label": label, "line": lineno,
                            "f_hz": cell_frequency(d["f_hz"], lineno, "f_hz", src)}
     unit = "m/s²" if acc_col == "acc" else "g"
-    a = cell_number(d[acc_col], lineno, acc_col, src, unit, positive=True, what=_AMP)
+    a = cell_number(d[acc_col], lineno, acc_col, src, unit, positive=True, what=_AMP,
+                    maximum=ACC_MAX if acc_col == "acc" else ACC_MAX / G0)
     out["acc"] = a if acc_col == "acc" else a * G0
     if "force_n" in d:
         out["force_n"] = cell_number(d["force_n"], lineno, "force_n", src, "N", positive=True,
-                                     what="; a force amplitude")
+                                     maximum=FORCE_MAX, what="; a force amplitude")
     if "phase_deg" in d:
         out["phase_deg"] = cell_number(d["phase_deg"], lineno, "phase_deg", src, "degrees")
     if "settled" in d:
         out["settled"] = _cell_bool(d["settled"], lineno, "settled", src)
     if "temperature_c" in d:
         out["temperature_c"] = cell_number(d["temperature_c"], lineno, "temperature_c", src,
-                                           "°C", minimum=-273.15)
+                                           "°C", minimum=T_RANGE_C[0], maximum=T_RANGE_C[1],
+                                           what="; a laboratory's temperature")
     return out
 
 
