@@ -393,6 +393,12 @@ def test_undamped_is_rejected():
         isola.gamma_intervals(0.2, 0.2, 0.0, 0.0)
     with pytest.raises(InputError):
         isola.singular_points(-0.2, 0.2, 0.01, 0.01)
+    # a damping lost to rounding is the undamped case (1e-300 gave a lower end of 0.00246
+    # against 0.021207 from 1e-15 up); the floor itself is analysed, and agrees
+    with pytest.raises(InputError, match="at least 1e-12"):
+        isola.gamma_intervals(0.2, 0.2, 1e-13, 0.03)
+    lo_floor = isola.gamma_intervals(0.2, 0.2, isola.ZETA_S_MIN, 0.03).inner[0][0]
+    assert lo_floor == pytest.approx(isola.gamma_intervals(0.2, 0.2, 1e-9, 0.03).inner[0][0], rel=1e-6)
 
 
 

@@ -109,6 +109,11 @@ PARAM_KEYS = ("mu", "Omega0", "zeta_s", "zeta", "gamma")
 # candidate is kept only if dβ/ds changes sign next to it, so a generous value is safe.
 _REAL_TOL = 1e-6
 
+# the smallest shaker damping ratio analysed: 2ζ_sΩ beside terms of order 1 is lost to
+# rounding well before 1e-16 (μ = Ω0 = 0.2, ζ = 0.03: the inner interval's lower end is
+# 0.021207 for ζ_s = 1e-15 and 1e-12, but 0.00246 for ζ_s = 1e-20 and below)
+ZETA_S_MIN = 1e-12
+
 
 # ----------------------------------------------------------------------------------------
 # Data
@@ -215,6 +220,11 @@ def _check(mu, Omega0, zeta_s, zeta) -> None:
                          "FRC passes through one point at Ω² = 1/(1+μ), where the fold curve has "
                          "a pole and the γ-intervals degenerate (a real shaker is damped; "
                          "docs/isola.md)")
+    if zeta_s < ZETA_S_MIN:
+        raise InputError("zeta_s", zeta_s,
+                         f"must be at least {ZETA_S_MIN:g} for the isola analysis (shaker.damping "
+                         "in a rig file): below, the shaker's damping terms vanish in rounding "
+                         "and the analysis meets the undamped case's pole (docs/isola.md)")
 
 
 def _mderivs(s: float, t: float, c: tuple):
