@@ -130,7 +130,11 @@ def default_checkpoint_root(output: str | Path | None) -> Path:
     if output:
         p = Path(output)
         stem = p.stem if p.suffix.lower() == ".json" else p.name
-        return p.with_name(stem[:200] + ".checkpoint")  # within a folder's 255-byte names
+        if len(os.fsencode(stem)) > 200:  # within a folder's 255-byte names, and its own
+            from .io import head_bytes
+
+            stem = f"{head_bytes(stem, 180)}-{hashlib.sha256(os.fsencode(stem)).hexdigest()[:12]}"
+        return p.with_name(stem + ".checkpoint")
     return Path(DEFAULT_ROOT)
 
 

@@ -72,16 +72,37 @@ def check_writable(path: str | Path | None, flag: str = "output") -> Path | None
     parent = p.parent if str(p.parent) else Path(".")
     if not parent.is_dir():
         raise InputError(flag, str(path), "its folder does not exist")
-    try:
-        limit = os.pathconf(parent, "PC_NAME_MAX")
-    except (OSError, ValueError, AttributeError):  # no pathconf (Windows) or no such name
-        limit = 255
-    if len(os.fsencode(p.name)) > limit:
+    limit = name_limit(parent)
+    if limit is not None and len(os.fsencode(p.name)) > limit:
         raise InputError(flag, str(path), f"its name is longer than the folder allows ({limit} bytes)")
     if p.is_dir():
         raise InputError(flag, str(path), "is a folder; give a file name")
     probe_folder(parent, flag, str(path))
     return p
+
+
+def name_limit(folder: str | Path) -> int | None:
+    """The longest file name (bytes) ``folder`` allows, where the system says (POSIX
+    pathconf); None where it does not (Windows, or no limit)."""
+    try:
+        limit = os.pathconf(folder, "PC_NAME_MAX")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return limit if limit and limit > 0 else None
+
+
+def head_bytes(name: str, n: int) -> str:
+    """The longest start of ``name`` that is at most ``n`` bytes in the file system's
+    encoding (UTF-8), cut between characters."""
+    b = os.fsencode(name)
+    if len(b) <= n:
+        return name
+    for k in range(4):  # a UTF-8 character is at most four bytes
+        try:
+            return b[:n - k].decode("utf-8")
+        except UnicodeDecodeError:
+            continue
+    return os.fsdecode(b[:n])  # not UTF-8 (undecodable bytes kept as surrogate escapes)
 
 
 def probe_folder(folder: str | Path, flag: str, value: str) -> None:
@@ -112,9 +133,9 @@ def _create_temporary(path: Path) -> tuple[int, Path]:
         mode = None
     flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0)
     for _ in range(100):
-        # at most 120 characters of the name: a long (valid) name plus the prefix and the
-        # suffix would pass the folder's limit (255 bytes) and fail only after the work
-        tmp = path.parent / f".{path.name[:120]}.{secrets.token_hex(6)}.tmp"
+        # at most 120 bytes of the name: a long (valid) name plus the prefix and the suffix
+        # would pass the folder's limit (255 bytes) and fail only after the work
+        tmp = path.parent / f".{head_bytes(path.name, 120)}.{secrets.token_hex(6)}.tmp"
         try:
             fd = os.open(tmp, flags, 0o666)
         except FileExistsError:

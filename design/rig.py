@@ -380,7 +380,9 @@ def rig_to_toml(rig: Rig, *, exact: bool = False) -> str:
     (``exact``: Python's shortest round-trip repr)."""
     a = rig.attachment
     _n = _exact_number if exact else toml_number
-    lines = [f"name = {json.dumps(rig.name)}", "", "[shaker]"]
+    # ensure_ascii=False: a name beyond the BMP (an emoji) as itself, not as the surrogate
+    # pair escapes that JSON writes and TOML refuses
+    lines = [f"name = {json.dumps(rig.name, ensure_ascii=False)}", "", "[shaker]"]
     s = rig.shaker
     lines += [f"mass = {_n(s.mass)}  # kg", f"stiffness = {_n(s.stiffness)}  # N/m",
               f"damping = {_n(s.damping)}  # N s/m", f"force = {_n(s.force)}  # N", "", "[attachment]"]

@@ -75,3 +75,11 @@ def test_the_longest_names_a_folder_allows_are_written_and_longer_ones_refused_u
         check_writable(tmp_path / ("b" * 252 + ".png"), "--plot")
     assert e.value.field == "--plot" and "longer than the folder allows" in str(e.value)
     assert len(default_checkpoint_root(long).name) <= 255
+    # bytes, not characters: 80 three-byte characters (245 bytes) are a valid name, and the
+    # temporary name is cut between characters
+    wide = tmp_path / ("界" * 80 + ".json")
+    write_json(check_writable(wide, "--json"), {"a": 1.0}, provenance({}))
+    assert wide.exists() and not list(tmp_path.glob(".*.tmp"))
+    # two long names that share their first 200 bytes keep their own checkpoint folders
+    a, b = (default_checkpoint_root(tmp_path / ("界" * 70 + s + ".json")) for s in ("_1", "_2"))
+    assert a != b and all(len(os.fsencode(r.name)) <= 255 for r in (a, b))

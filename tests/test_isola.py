@@ -397,6 +397,9 @@ def test_undamped_is_rejected():
     # against 0.021207 from 1e-15 up); the floor itself is analysed, and agrees
     with pytest.raises(InputError, match="at least 1e-12"):
         isola.gamma_intervals(0.2, 0.2, 1e-13, 0.03)
+    for bad in (None, "0.2", True, 10**400):  # checked as given, before the cache's float()
+        with pytest.raises(InputError):
+            isola.isola_band(Params(bad, 0.2, 0.022, 0.02, 0.03))
     lo_floor = isola.gamma_intervals(0.2, 0.2, isola.ZETA_S_MIN, 0.03).inner[0][0]
     assert lo_floor == pytest.approx(isola.gamma_intervals(0.2, 0.2, 1e-9, 0.03).inner[0][0], rel=1e-6)
 

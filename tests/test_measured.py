@@ -94,9 +94,10 @@ HEAD = "sweep,f_hz,acc\n"
     # a unit or typing slip, not a measurement (found by a review)
     ("sweep,f_hz,acc,temperature_c\na,20,1,20\na,21,1,5000\n", "line 3, column temperature_c",
      "at most 100 (°C)"),
-    (HEAD + "a,20,1\na,21,1e300\n", "line 3, column acc", "at most 1e+06 (m/s²)"),
-    ("sweep,f_hz,acc_g\na,20,1\na,21,1e300\n", "line 3, column acc_g", "(g)"),
-    ("sweep,f_hz,acc,force_n\na,20,1,1.8\na,21,1,1e9\n", "line 3, column force_n", "at most 100000 (N)"),
+    (HEAD + "a,20,1\na,21,1e300\n", "line 3, column acc", "at most 1e+15 (m/s²)"),
+    ("sweep,f_hz,acc_g\na,20,1\na,21,1e300\n", "line 3, column acc_g", "at most 1.01972e+14 (g)"),
+    ("sweep,f_hz,acc,force_n\na,20,1,1.8\na,21,1,1e300\n", "line 3, column force_n",
+     "at most 1e+15 (N)"),
 ])
 def test_bad_input_is_one_error_naming_line_and_column(tmp_path, text, where, what):
     with pytest.raises(InputError) as exc:

@@ -101,8 +101,9 @@ def test_not_converged_is_one_line():
 @pytest.mark.slow  # the trace of a nearly undamped resonance: 5-10 s
 def test_orbits_lost_when_raising_H_end_the_raise_at_once(table3):
     """A nearly undamped shaker (ζ_s = 3e-5, Table 3 otherwise): carrying the traced curve to
-    a higher H loses orbits, and every later H would start from their wreck (before: H raised
-    to 41 regardless, minutes for ζ_s ~ 1e-6). One line naming the H and the damping."""
+    a higher H loses orbits at two H in turn, and every later H would start from their wreck
+    (before: H raised to 41 regardless, minutes for ζ_s ~ 1e-6). One line naming the H and the
+    damping."""
     import dataclasses
 
     from design.physics.params import rig_params
@@ -112,7 +113,8 @@ def test_orbits_lost_when_raising_H_end_the_raise_at_once(table3):
         mhb.mhb_frc(p, (0.5, 1.6), harmonics="auto")
     msg = str(e.value)
     assert "\n" not in msg and "lost orbits of the traced curve at H = " in msg
-    assert int(msg.split("at H = ")[1].split(":")[0]) < 41 and "zeta_s = 3e-05" in msg
+    h1, h2 = (int(h) for h in msg.split("at H = ")[1].split(":")[0].split(" and "))
+    assert h2 == h1 + 2 and h2 < 41 and "zeta_s = 3e-05" in msg
 
 
 # ----------------------------------------------------------------------------------------

@@ -50,5 +50,14 @@ def test_a_free_length_next_to_the_length_is_written_exactly(tmp_path, table1):
     back = load_rig(f)
     assert back.attachment.free_length == a.free_length < back.attachment.length
     assert back == dataclasses.replace(rig, name=back.name)
-    assert rig_to_toml(table1) == rig_to_toml(table1, exact=False)  # as typed otherwise
-    assert "length = 0.034  # m" in rig_to_toml(table1)
+    assert "length = 0.034  # m" in rig_to_toml(table1)  # as typed otherwise
+    assert "free_length = 0.0339999999999898  # m" in text  # the exact number, not 0.034
+
+
+def test_a_name_beyond_the_bmp_is_written_as_itself(tmp_path, table3):
+    """json.dumps escapes an emoji as a surrogate pair, which TOML refuses."""
+    import dataclasses
+    import tomllib
+
+    text = rig_to_toml(dataclasses.replace(table3, name="rig \U0001F600"))
+    assert tomllib.loads(text)["name"] == "rig \U0001F600"

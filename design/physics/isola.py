@@ -428,6 +428,7 @@ def singular_points(mu, Omega0, zeta_s, zeta) -> list[SingularPoint]:
 def _analyse(mu, Omega0, zeta_s, zeta):
     """Singular points, the fold curve's monotone pieces, and the constants tuple c (cached:
     shared, not to be modified)."""
+    _check(mu, Omega0, zeta_s, zeta)  # the inputs as given, before they are made floats
     return _analysed(float(mu), float(Omega0), float(zeta_s), float(zeta))
 
 

@@ -1120,6 +1120,7 @@ def mhb_frc(system, Omega, harmonics="auto", *, law=None, stability: bool = True
     conv = _curve_convergence(ctx, curves, Hc)
     # auto: the traced curve is carried to H + 2 (each point on the hyperplane normal to
     # its tangent, all at once) until no point changes by tol; no second trace
+    lost = 0  # H raises in a row that lost orbits of the traced curve
     while auto and not conv < tol:
         if Hc + 2 > max_harmonics:
             raise BalanceNotConverged("--harmonics", "auto", f"the balance did not converge to "
@@ -1127,10 +1128,11 @@ def mhb_frc(system, Omega, harmonics="auto", *, law=None, stability: bool = True
         Hc += 2
         ctx, curves, conv = _carry_curves(ctx, curves, Basis(harmonic_set(Hc), alias=sys.law.alias),
                                           wts_of)
-        if not math.isfinite(conv):  # an orbit was lost: each later H starts from its wreck
+        lost = lost + 1 if not math.isfinite(conv) else 0
+        if lost >= 2:  # orbits lost at two H in turn: each later H starts from their wreck
             p = sys.params
             raise BalanceNotConverged("--harmonics", "auto", f"the balance lost orbits of the "
-                                      f"traced curve at H = {Hc}: the response is too strongly "
+                                      f"traced curve at H = {Hc - 2} and {Hc}: the response is too strongly "
                                       f"nonlinear there to converge in harmonics (damping ratios "
                                       f"zeta_s = {p.zeta_s:.2g}, zeta = {p.zeta:.2g})")
     t_trace = time.perf_counter()

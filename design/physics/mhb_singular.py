@@ -480,8 +480,9 @@ def _assemble(iv: IsolaIntervals, sps: list[MHBSingularPoint], law: str, F_of_ga
                     raise BalanceNotConverged(f"{what} interval end", round(e.source.gamma, 12),
                                               f"the singular point at Ω = {e.source.Omega:.4g} did not "
                                               f"converge with H by H = {e.harmonics} (change "
-                                              f"{e.change:.2g}; --max-harmonics "
-                                              f"{ctx['max_harmonics']} is the limit)")
+                                              f"{e.change:.2g}" + (f"; --max-harmonics "
+                                              f"{ctx['max_harmonics']} is the limit)"
+                                              if ctx["H"] == "auto" else ")"))
             out.append((ca.gamma if ca else lo, cb.gamma if cb else hi))
             out_e.append((ca, cb))
         return out, out_e

@@ -228,9 +228,11 @@ def cell_number(text: str, lineno: int, col: str, src: str, unit: str, *,
 # applies besides (:func:`check_drive_frequencies`).
 F_HZ_RANGE = (1e-3, 1e5)
 # Beyond these a cell is a unit or typing slip, not a measurement (found by a review: acc =
-# 1e300 was fitted, pinned to the box's edge; temperature_c = 5000 °C and -273.15 °C read):
-ACC_MAX = 1e6  # m/s², 100 000 g: no shaker test of a suspended tube comes near it
-FORCE_MAX = 1e5  # N, the largest electrodynamic shakers' rated force
+# 1e300 was fitted, pinned to the box's edge; temperature_c = 5000 °C and -273.15 °C read).
+# acc and force_n: the magnitude a rig file's SI numbers may have, so that every file a
+# simulation of a valid rig writes (sweep --csv) reads back.
+ACC_MAX = 1e15  # m/s²
+FORCE_MAX = 1e15  # N
 T_RANGE_C = (-50.0, 100.0)  # °C, a laboratory's air (the room model holds within ±30 K)
 
 
