@@ -18,14 +18,18 @@ def add_rig(parser: argparse.ArgumentParser, optional: bool = False) -> None:
                         help="rig description (TOML, SI units)")
 
 
-def add_dimensionless(parser: argparse.ArgumentParser, gamma: bool = True) -> None:
+def add_dimensionless(parser: argparse.ArgumentParser, gamma: bool = True,
+                      linear: bool = True) -> None:
+    """--mu --Omega0 [--gamma] --zeta-s --zeta; ``linear``: --gamma 0 is allowed (an FRC of
+    the linear system), else γ must be positive (a point of the γ-intervals)."""
     g = parser.add_argument_group("dimensionless input (instead of a rig file)")
     g.add_argument("--mu", type=float, help="mass ratio m/m_s (-)")
     g.add_argument("--Omega0", type=float, help="frequency ratio sqrt(k1/(mu k_s)) (-)")
     if gamma:
         g.add_argument("--gamma", type=float,
-                       help=f"nonlinearity k3 F²/(mu k_s³) (-): 0 (linear) or {GAMMA_MIN:g} to "
-                            f"{DIMENSIONLESS_RANGES['gamma'][1]:g}")
+                       help="nonlinearity k3 F²/(mu k_s³) (-): " + ("0 (linear) or " if linear
+                                                                   else "")
+                            + f"{GAMMA_MIN:g} to {DIMENSIONLESS_RANGES['gamma'][1]:g}")
     g.add_argument("--zeta-s", dest="zeta_s", type=float, help="shaker damping ratio (-)")
     g.add_argument("--zeta", type=float, help="attachment damping ratio c1/(2 m ω_s) (-)")
 

@@ -45,7 +45,7 @@ examples:
 
 def add_arguments(p):
     c.add_rig(p, optional=True)
-    c.add_dimensionless(p)
+    c.add_dimensionless(p, linear=False)  # a point against the γ-intervals: γ > 0
     c.add_balance(p)
     c.add_outputs(p, plot=False)
 
