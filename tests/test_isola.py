@@ -418,6 +418,8 @@ def test_the_cached_analysis_is_the_analysis_and_is_not_shared_out():
     fresh = isola._analyse_many([cell])[0]
     assert [sp.gamma for sp in fresh[0]] == [sp.gamma for sp in iv.singular_points]
     assert isola._windows(isola._folds_at(fresh[1], fresh[2], 0.75 * p.gamma))[0].Omega_lo == band[0]
+    assert iv == isola.gamma_intervals_many([cell])[0]  # the batch's (uncached) result
+    assert isinstance(iv.singular_points, list)
     sps = isola.singular_points(*cell)
     sps.clear()
     assert len(isola.singular_points(*cell)) == len(fresh[0]) > 0

@@ -773,7 +773,7 @@ def _finish(prep, folds) -> IsolaIntervals:
 
     inner, inner_ends = merge("inner")
     outer, outer_ends = merge("outer")
-    return IsolaIntervals(inner=inner, outer=outer, singular_points=sps, inner_ends=inner_ends,
+    return IsolaIntervals(inner=inner, outer=outer, singular_points=list(sps), inner_ends=inner_ends,
                           outer_ends=outer_ends, pieces=parts)
 
 
