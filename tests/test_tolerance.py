@@ -111,6 +111,22 @@ def test_direct_rig_free_length_ends_where_the_line_goes_slack():
     assert res.patch is None  # patches are for the stretch of a wrapped rig
 
 
+def test_a_shaker_damping_below_the_analysis_floor_is_an_invalid_point_not_an_error():
+    """Scanning c_s down to 1e-12 N s/m: the points whose ζ_s is below isola.ZETA_S_MIN are
+    invalid (with the reason), as slack lines are; the scan does not stop at the first (a
+    review found the whole scan refused). The isola persists down to the floor."""
+    from design.physics.isola import ZETA_S_MIN
+
+    rig = paper_rig("table3")
+    res = tolerance_interval(rig, "shaker.damping", bounds=(1e-12, 5.0))
+    bad = [p for p in res.scan if not p["valid"]]
+    assert bad and all("at least 1e-12" in p["why"] for p in bad)
+    lo = res.interval[0]
+    zs = rig_params(paper_rig("table3")).zeta_s / rig.shaker.damping  # ζ_s per N s/m
+    assert lo * zs == pytest.approx(ZETA_S_MIN, rel=1e-6)
+    assert margin_at(rig, "shaker.damping", 0.5 * lo) == -math.inf < 0 < margin_at(rig, "shaker.damping", 2 * lo)
+
+
 @pytest.mark.parametrize("name,match", [
     ("mass", "ambiguous"), ("damping", "ambiguous"), ("pairs", "integer"),
     ("tube_length", "geometry"), ("geometry.gravity", "geometry"), ("colour", "not a rig input"),

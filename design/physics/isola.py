@@ -227,6 +227,13 @@ def _check(mu, Omega0, zeta_s, zeta) -> None:
                          "and the analysis meets the undamped case's pole (docs/isola.md)")
 
 
+def check_cell(mu, Omega0, zeta_s, zeta) -> None:
+    """InputError unless the analysis takes (μ, Ω0, ζ_s, ζ): positive μ and Ω0, damping
+    ratios ≥ 0 with ζ_s at least :data:`ZETA_S_MIN` (for a scan that marks such a point
+    invalid rather than stop)."""
+    _check(mu, Omega0, zeta_s, zeta)
+
+
 def _mderivs(s: float, t: float, c: tuple):
     """M = |Z|² and its derivatives up to order 2 in (s, t), from the complex Z (not expanded).
 

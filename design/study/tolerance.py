@@ -125,6 +125,15 @@ def evaluate_point(rig: Rig, param: str, x: float, model: MarginModel | None = N
     return evaluate_points([x], rig, param, model)[0]
 
 
+def analysable(r: Rig) -> None:
+    """InputError if the isola analysis refuses the rig's (μ, Ω0, ζ_s, ζ) (a shaker damping
+    ratio below isola.ZETA_S_MIN): a scan marks that point invalid instead of stopping."""
+    from ..physics.isola import check_cell
+
+    p = rig_params(r).dimensionless
+    check_cell(p.mu, p.Omega0, p.zeta_s, p.zeta)
+
+
 def invalid_point(x: float, why: str) -> dict[str, Any]:
     """A scan point where the rig is not valid (the keys of :func:`evaluate_point`)."""
     return {"x": float(x), "valid": False, "why": why, "margin": -math.inf, "gamma": None,
@@ -169,6 +178,7 @@ def evaluate_points(xs, rig: Rig, param: str, model: MarginModel | None = None) 
     def rig_of(x):
         try:
             r = rig_with(rig, {param: x})
+            analysable(r)
         except InputError as err:
             return invalid_point(x, str(err))
         return _evaluate_converged(r, x, model) if model is not None and model.converged else r
@@ -201,6 +211,7 @@ def margin_at(rig: Rig, param: str, x: float, model: MarginModel | None = None) 
 
     try:
         r = rig_with(rig, {param: x})
+        analysable(r)
     except InputError:
         return -math.inf
     if model is not None and model.converged:
