@@ -156,23 +156,40 @@ def test_a_checkpoint_path_that_holds_another_file_is_refused(tmp_path, capsys, 
     assert ck.read_bytes() == kept
 
 
-def test_an_input_error_raised_in_a_worker_process_is_one_line(tmp_path, capsys):
+def test_an_input_error_raised_in_a_worker_process_arrives_as_itself():
     # an InputError crosses back from a pool's worker pickled; it must arrive as itself, not
     # as a broken pool
     import pickle
 
-    from design.errors import InputError, MissingInput
+    from design.errors import InputError, MissingInput, finite_number
     from design.physics.mhb import BalanceNotConverged
+    from design.study.executors import open_executor
 
     for e in (InputError("a.b", 1.0, "must be 2", "r.toml"), MissingInput("no input", "give X"),
               BalanceNotConverged("--harmonics", "auto", "did not converge")):
         back = pickle.loads(pickle.dumps(e))
         assert type(back) is type(e) and str(back) == str(e) and back.field == e.field
+    with open_executor(workers=2) as ex:
+        fut = ex.submit(finite_number, "attachment.mass", -1.0, positive=True, source="r.toml")
+        with pytest.raises(InputError) as info:
+            fut.result()
+    assert type(info.value) is InputError and info.value.field == "attachment.mass"
+    assert str(info.value).startswith("r.toml: attachment.mass = -1.0: must be")
+
+
+def test_an_undamped_shaker_is_refused_before_a_tolerance_scan_on_a_pool(tmp_path, capsys):
+    # the scan's other points may be invalid, the present rig may not: refused naming the
+    # rig's field before any worker starts, not a scan of invalid points reported as "no
+    # inner detached curve at the present value" (what a review found, with exit 0)
     rig = tmp_path / "rig.toml"
     rig.write_text(TABLE3.read_text().replace("damping = 1.96", "damping = 0.0", 1))
     assert "damping = 0.0" in rig.read_text()
-    assert main(["tolerance", str(rig), "--points", "21", "--workers", "2"]) == 2
-    assert "must be positive" in _one_line(capsys)
+    out = tmp_path / "t.json"
+    assert main(["tolerance", str(rig), "--points", "21", "--workers", "2",
+                 "--json", str(out)]) == 2
+    err = _one_line(capsys)
+    assert "shaker.damping = 0.0: must be positive for the isola analysis" in err
+    assert not out.exists()
 
 
 def test_no_command_is_one_line(capsys):

@@ -134,6 +134,16 @@ def analysable(r: Rig) -> None:
     check_cell(p.mu, p.Omega0, p.zeta_s, p.zeta)
 
 
+def check_present(rig: Rig) -> None:
+    """InputError naming ``shaker.damping`` when the present rig itself is not analysable:
+    a tolerance interval is measured from the present value, so unlike the scan's other
+    points this one cannot be merely invalid."""
+    try:
+        analysable(rig)
+    except InputError as err:
+        raise InputError("shaker.damping", rig.shaker.damping, err.allowed) from None
+
+
 def invalid_point(x: float, why: str) -> dict[str, Any]:
     """A scan point where the rig is not valid (the keys of :func:`evaluate_point`)."""
     return {"x": float(x), "valid": False, "why": why, "margin": -math.inf, "gamma": None,
@@ -484,6 +494,7 @@ def tolerance_interval(rig: Rig, param: str | None = None, *, span: float = DEFA
     """
     canonical = scan_param(rig, param)
     x0 = model_inputs(rig)[canonical]
+    check_present(rig)
     lo, hi = _scan_range(rig, canonical, x0, span, bounds, max_span)
     check_scan_points(points)
     check_patch(patch)
