@@ -31,6 +31,14 @@ BOX = {"attachment.stretch": (0.5, 2.0), "attachment.free_length": (0.99, 1.01),
        "shaker.mass": (0.8, 1.25)}
 DEFAULT_BOX = (0.5, 2.0)
 LOSSES = ("soft_l1", "huber", "linear")
+# a profile point's refit of the other inputs: loose (near the minimum the cost is flat in
+# them), but not so loose that it stops short in a valley that runs along a step of the cost
+# (6 evaluations left such a profile's end 4 % short, 10 within 0.5 %); where it ends on a plateau (Δχ² above PLATEAU x the threshold) it is tried again from
+# the best of PROFILE_SCAN points spread over the others' standard errors (x SCAN_SE)
+PROFILE_REFIT = (1e-5, 10)  # (tolerance, evaluations)
+PROFILE_SCAN = 8
+SCAN_SE = 4.0
+PLATEAU = 4.0
 
 
 def resolve_params(rig: Rig, names: Sequence[str] | str, data=None,
@@ -146,6 +154,25 @@ class Solver:
                             xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
         return full(res.x), float(res.cost), res.jac
 
+    def scan_free(self, centre, free, spread, n: int | None = None) -> list[np.ndarray]:
+        """``n`` (default :data:`PROFILE_SCAN`) points that are ``centre`` with the ``free``
+        components spread over centre ± ``spread`` (within the box): cell centres of a grid
+        for one component, a scrambled Sobol' sample (seed 0) for several."""
+        n = PROFILE_SCAN if n is None else n
+        free = np.asarray(free, dtype=int)
+        c = np.asarray(centre, float)
+        lo = np.maximum(c[free] - spread, self.lb[free])
+        hi = np.minimum(c[free] + spread, self.ub[free])
+        if free.size == 1:
+            u = ((np.arange(n) + 0.5) / n)[:, None]
+        else:
+            from scipy.stats import qmc
+
+            u = qmc.Sobol(free.size, scramble=True, seed=0).random(2 ** math.ceil(math.log2(n)))
+        X = np.repeat(c[None, :], len(u), axis=0)
+        X[:, free] = lo + u * (hi - lo)
+        return list(X)
+
     def screen(self, n: int, seed: int) -> list[tuple[float, np.ndarray]]:
         """Costs at the nominal point and at a scrambled Sobol' sample of the box, best first."""
         from scipy.stats import qmc
@@ -197,29 +224,93 @@ def t95(dof: int) -> float:
 
 
 def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
-                 thresh: float, se: float, iters: int = 12) -> float | None:
+                 thresh: float, cov, iters: int = 12) -> float | None:
     """Where the profile of component ``i`` (the others refitted) rises by Δχ² = ``thresh``
-    on ``side`` (+1 / -1) of x̂; None if it stays below inside the box.
+    on ``side`` (+1 / -1) of x̂; None if it stays below inside the box. ``cov``: the
+    Jacobian covariance of x̂ (its steps and where the others' refits look).
 
     The profile of a stepped-sine fit is piecewise smooth: it steps where a predicted jump
     crosses a measured frequency. So: outward steps (extrapolating sqrt(Δχ²), which is
     linear in the distance for a quadratic profile, by at most 4x) until Δχ² is above the
     threshold, then regula falsi (Illinois) on sqrt(Δχ²) - sqrt(threshold), which is
     secant-fast on a smooth profile and bisection-safe on a step, to 3 % of the distance.
+
+    The cost's steps make the others' refit the delicate part: a local refit cannot leave a
+    plateau beyond a step, where the gradient is zero. x̂ itself often lies against a step
+    (the smooth part of the cost pulls across it), so a refit from x̂'s values, or from the
+    last point's, can land on one and stay: the interval then shrank to x̂ on that side and
+    missed the true value (3 of 6 noisy sweep sets of the Table 3 rig, and c₁'s ends were
+    10 % narrow on the identify benchmark's Drake data). So each refit starts from the last
+    inside point's values, or the last refit's if that is lower, and one that ends on a
+    plateau (Δχ² above PLATEAU x the threshold) is tried again from the best of a scan of
+    the others around their linear prediction x̂_j + (C_ji / C_ii) d, over ±SCAN_SE
+    standard errors (within the box).
     """
     bound = sol.ub[i] if side > 0 else sol.lb[i]
     free = [j for j in range(x_hat.size) if j != i]
-    warm = {"x": np.array(x_hat, float)}
+    cov = np.asarray(cov, float)
+    se = math.sqrt(max(float(cov[i, i]), 0.0))
+    slope = cov[free, i] / cov[i, i] if (free and math.isfinite(se) and se > 0) else np.zeros(len(free))
+    slope = np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0)
+    spread = SCAN_SE * np.sqrt(np.maximum(np.diag(cov)[free], 0.0))
+    spread = np.where(np.isfinite(spread), spread, np.inf)  # not seen: the whole box
+    # where the others' refit starts: the last point's refit, or the last inside point's
+    # when the last was outside (x̂ itself at first)
+    starts = {"inside": np.array(x_hat, float)}
+    walls: list[float] = []  # Δχ² of the plateaus a scan could not leave
     target = math.sqrt(thresh)
+
+    def refit(x):
+        return sol.local(x, free=free, fixed=x, tol=PROFILE_REFIT[0],
+                         max_nfev=PROFILE_REFIT[1])[:2]
+
+    def rescan(d, xf, cost):
+        """(x, cost, lower): the refit from the best scanned point of the others if that
+        is lower, else the given refit. The points nearest the centre come first, and the
+        first below the threshold ends the scan (a start in the valley is all it needs)."""
+        centre = np.array(x_hat, float)
+        centre[i] = x_hat[i] + d
+        centre[free] = centre[free] + slope * d
+        pts = sol.scan_free(centre, free, spread)
+        wid = np.where(np.isfinite(spread) & (spread > 0), spread, 1.0)
+        pts.sort(key=lambda p: float(np.max(np.abs(p[free] - centre[free]) / wid)))
+        y, ycost = None, math.inf
+        for p in pts:
+            c = sol.cost(p)
+            if c < ycost:
+                y, ycost = p, c
+            if 2.0 * (c - c_hat) / s2 < thresh:
+                break
+        if ycost < cost:
+            yf, ycost = refit(y)
+            if ycost < cost:
+                return yf, ycost, True
+        return xf, cost, False
 
     def q(d):
         """sqrt(Δχ²) - target at x_i = x̂_i + d, the other components refitted."""
-        x = warm["x"].copy()
-        x[i] = x_hat[i] + d
-        # the others refitted loosely: near the minimum the cost is flat in them
-        xf, cost, _ = sol.local(x, free=free, fixed=x, tol=1e-5, max_nfev=6)
-        warm["x"] = xf
-        return math.sqrt(max(2.0 * (cost - c_hat) / s2, 0.0)) - target
+        cands = []
+        for y in starts.values():
+            x = y.copy()
+            x[i] = x_hat[i] + d
+            if not any(np.array_equal(x, c) for c in cands):
+                cands.append(x)
+        xf, cost = refit(min(cands, key=sol.cost) if free and len(cands) > 1 else cands[0])
+        level = 2.0 * (cost - c_hat) / s2
+        # a plateau at about the level of one whose scan found nothing lower is the same
+        # step (bisection on a step visits it again and again): not scanned again
+        if free and level > PLATEAU * thresh and not any(abs(level - f) <= 0.02 * f
+                                                         for f in walls):
+            xf, cost, lower = rescan(d, xf, cost)
+            if not lower:
+                walls.append(level)
+        v = math.sqrt(max(2.0 * (cost - c_hat) / s2, 0.0)) - target
+        if v < 0:
+            starts.pop("warm", None)
+            starts["inside"] = xf
+        else:
+            starts["warm"] = xf
+        return v
 
     room = abs(bound - x_hat[i])
     if room <= 0:
@@ -294,8 +385,8 @@ def intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None = None) -
     if profile:
         c_hat = sol.cost(x_hat)
         for i in range(p):
-            lo = _profile_end(sol, x_hat, i, -1, s2, c_hat, tq * tq, se[i])
-            hi = _profile_end(sol, x_hat, i, +1, s2, c_hat, tq * tq, se[i])
+            lo = _profile_end(sol, x_hat, i, -1, s2, c_hat, tq * tq, cov)
+            hi = _profile_end(sol, x_hat, i, +1, s2, c_hat, tq * tq, cov)
             out["profile"][i] = (lo, hi)
     return out
 

@@ -1,0 +1,65 @@
+"""The least-squares machinery of the fits (design.study.lsq) on objectives with known answers.
+
+A stepped-sine fit's cost steps where a predicted jump crosses a measured frequency; the
+toy objective here has one such step, placed so that the smooth part's minimum lies beyond
+it, as the sweep fits' often does. Its profiles are known in closed form.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from design.study.lsq import Solver, intervals
+
+T95 = 1.959963984540054 ** 2  # Δχ² of a 95 % interval with a known variance
+
+
+class WalledValley:
+    """Residuals ((a - 1)/0.1, (a - b)/0.1) plus 10 where b > a - 0.05: the smooth minimum
+    (1, 1) is beyond the step, so the fit x̂ = (1, 0.95) lies against it.
+
+    Profiles (Δχ² over the other refitted): for a, b = a - 0.05 and Δχ² = ((a - 1)/0.1)², ends
+    1 ∓ 0.1 √3.84; for b, above x̂ Δχ² = ((b - 0.95)/0.1)², below it a = (1 + b)/2 once
+    b ≤ 0.9 and Δχ² = (1 - b)²/0.02 - 0.25, so the lower end is 1 - √(0.02 (3.84 + 0.25)).
+    """
+
+    w = np.ones(3)
+
+    def residuals(self, x):
+        a, b = x
+        return np.array([(a - 1) / 0.1, (a - b) / 0.1, 10.0 if b > a - 0.05 else 0.0])
+
+    def used(self, x):
+        return np.ones(3, bool)
+
+
+def test_a_profile_against_a_step_refits_the_others_off_the_plateau():
+    """From x̂ = (1, 0.95), moving a down puts b = 0.95 beyond the step (Δχ² + 100, a plateau
+    where the gradient is zero): a refit from there stayed and the interval of a shrank to
+    [1, 1.196]; the scan of b around its linear prediction finds the valley again."""
+    sol = Solver(WalledValley(), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
+    x_hat = np.array([1.0, 0.95])  # the constrained minimum, on the step's edge
+    jac = np.array([[10.0, 0.0], [10.0, -10.0], [0.0, 0.0]])  # of the smooth part
+    iv = intervals(sol, x_hat, jac, profile=True, s2=1.0)
+    h = 0.1 * math.sqrt(T95)
+    (alo, ahi), (blo, bhi) = iv["profile"]
+    # the ends are refined to 3 % of their distance from x̂
+    assert alo == pytest.approx(1 - h, abs=0.03 * h) and ahi == pytest.approx(1 + h, abs=0.03 * h)
+    assert bhi == pytest.approx(0.95 + h, abs=0.03 * h)
+    want = 1 - math.sqrt(0.02 * (T95 + 0.25))
+    assert blo == pytest.approx(want, abs=0.03 * (0.95 - want))
+
+
+def test_a_scan_of_the_others_spreads_round_its_centre_within_the_box():
+    sol = Solver(WalledValley(), lb=[0.0, 0.0, -1.0], ub=[2.0, 2.0, 1.0], f_scale=1.0,
+                 loss="linear")
+    pts = np.array(sol.scan_free([1.0, 1.9, 0.0], [1], np.array([0.4]), n=4))
+    assert pts[:, 0].tolist() == [1.0] * 4 and pts[:, 2].tolist() == [0.0] * 4
+    assert pts[:, 1] == pytest.approx([1.5625, 1.6875, 1.8125, 1.9375])  # cell centres in [1.5, 2]
+    many = np.array(sol.scan_free([1.0, 1.0, 0.0], [1, 2], np.array([0.5, np.inf]), n=12))
+    assert len(many) == 16 and np.all(many[:, 0] == 1.0)
+    assert np.all((0.5 <= many[:, 1]) & (many[:, 1] <= 1.5))
+    assert np.all((-1.0 <= many[:, 2]) & (many[:, 2] <= 1.0))  # an unseen input: its whole box
