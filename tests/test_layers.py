@@ -140,3 +140,20 @@ def _all_imported_names(text: str) -> set[str]:
         elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
             out.add(node.module)
     return out
+
+
+def test_the_command_line_parser_loads_without_scipy_optimize_or_matplotlib():
+    """`isola-rig --help`, `--version` and every one-line bad-input message are answered by
+    the parser before any command runs: building it imports no numerical machinery (scipy's
+    optimize and linalg, matplotlib, pydrake), which would double the time they take (0.8 s
+    against 0.4 s on this machine, most of it scipy.optimize pulled in by a module-level
+    import of brentq)."""
+    import subprocess
+    import sys
+
+    code = ("import sys; from design.cli import build_parser; build_parser(); "
+            "print(sorted(m for m in ('scipy.optimize', 'scipy.linalg', 'matplotlib', "
+            "'pydrake') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert out.strip() == "[]"

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from typing import Callable
 
 from ..physics.params import RigParams
-from ..physics.response import rig_frc, solutions_hz
 
 # A steady state farther than this (relative, acceleration) from every harmonic-balance
 # solution is on none of them. The single-harmonic balance is within 2.4 % of Eq. (1) on the
@@ -94,9 +93,13 @@ class HBBranches:
     @classmethod
     def of_rig(cls, rp: RigParams, f_lo: float, f_hi: float, tol: float = BRANCH_TOL) -> "HBBranches":
         lo, hi = min(f_lo, f_hi), max(f_lo, f_hi)
+        from ..physics.response import rig_frc  # here: the CLI's parser imports this module
+
         return cls(rig_frc(rp, max(0.5 * lo, lo - 1.0), hi + 1.0, floquet=False), rp, tol)
 
     def __call__(self, f_hz: float, acc: float) -> OnBranch:
+        from ..physics.response import solutions_hz
+
         sols = [s for s in solutions_hz(self.frc, self.rp, f_hz, floquet=False) if s["acc"] > 0]
         if not sols or not (acc > 0 and math.isfinite(acc)):
             return OnBranch(float(f_hz), float(acc), None, "", None, None)

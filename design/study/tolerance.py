@@ -27,7 +27,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import brentq
 
 from ..errors import InputError
 from ..physics.params import rig_params
@@ -329,6 +328,8 @@ def scan_grid(value: float, lo: float, hi: float, n: int) -> np.ndarray:
 def _refine(f_margin, a: float, b: float, ma: float, mb: float, xtol: float) -> float:
     """The end of existence between a and b (exactly one of them has the isola)."""
     if math.isfinite(ma) and math.isfinite(mb) and ma != 0 and mb != 0:
+        from scipy.optimize import brentq  # here: the CLI's parser imports this module
+
         return float(brentq(f_margin, a, b, xtol=xtol, rtol=4 * np.finfo(float).eps,
                             maxiter=200))
     # bisection on the predicate (an invalid rig or a missing γ-interval at one end)
