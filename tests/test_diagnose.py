@@ -27,6 +27,8 @@ def test_a_rig_well_inside_is_ok_and_gets_no_changes(cat):
     assert dg.verdict == "ok" and not dg.options and dg.proposal is None
     assert dg.delta_margins[1] >= cat.tolerances.stretch
     assert math.isinf(dg.delta_margins[0])  # a slacker line keeps the isola (to Δ -> 0)
+    assert ("margin to the lower end of its interval none: the isola persists to the end of "
+            "the scan; to the upper end") in dg.summary
 
 
 @pytest.mark.slow

@@ -323,11 +323,12 @@ def _summary(verdict, fitted, iv, dm, tol, causes, proposal) -> str:
     _, disp, sc = unit(n)
     v = model_inputs(fitted)[n]
     def m(x):
-        return "no end found" if not math.isfinite(x) else f"{x * sc:.3g} {disp}"
+        return ("none: the isola persists to the end of the scan" if not math.isfinite(x)
+                else f"{x * sc:.3g} {disp}")
 
     if verdict == "ok":
         s = (f"the as-built rig keeps the isola: {short_name(fitted, n)} = {v * sc:.4g} {disp}; "
-             f"margin to the lower end of its interval {m(dm[0])}, to the upper end {m(dm[1])} "
+             f"margin to the lower end of its interval {m(dm[0])}; to the upper end {m(dm[1])} "
              f"(tolerance {tol * sc:.3g} {disp})")
     elif verdict == "tight":
         s = (f"the as-built rig has the isola but a margin of only {min(dm) * sc:.3g} {disp} "
