@@ -188,7 +188,7 @@ def test_an_undamped_shaker_is_refused_before_a_tolerance_scan_on_a_pool(tmp_pat
     assert main(["tolerance", str(rig), "--points", "21", "--workers", "2",
                  "--json", str(out)]) == 2
     err = _one_line(capsys)
-    assert "shaker.damping = 0.0: must be positive for the isola analysis" in err
+    assert "shaker.damping = 0.0: gives zeta_s = 0, which must be positive for the isola" in err
     assert not out.exists()
 
 

@@ -39,7 +39,7 @@ class WalledValley:
 def test_a_profile_against_a_step_refits_the_others_off_the_plateau():
     """From x̂ = (1, 0.95), moving a down puts b = 0.95 beyond the step (Δχ² + 100, a plateau
     where the gradient is zero): a refit from there stayed and the interval of a shrank to
-    [1, 1.196]; the scan of b around its linear prediction finds the valley again."""
+    [0.890, 1.000]; the scan of b around its linear prediction finds the valley again."""
     sol = Solver(WalledValley(), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
     x_hat = np.array([1.0, 0.95])  # the constrained minimum, on the step's edge
     jac = np.array([[10.0, 0.0], [10.0, -10.0], [0.0, 0.0]])  # of the smooth part
@@ -63,3 +63,42 @@ def test_a_scan_of_the_others_spreads_round_its_centre_within_the_box():
     assert len(many) == 16 and np.all(many[:, 0] == 1.0)
     assert np.all((0.5 <= many[:, 1]) & (many[:, 1] <= 1.5))
     assert np.all((-1.0 <= many[:, 2]) & (many[:, 2] <= 1.0))  # an unseen input: its whole box
+
+
+class CliffedValley(WalledValley):
+    """WalledValley whose step (of height ``H`` in Δχ²) also stands where a < 0.85: the
+    lower end of a's interval is the cliff."""
+
+    def __init__(self, H):
+        self.H = H
+
+    def residuals(self, x):
+        a, b = x
+        return np.array([(a - 1) / 0.1, (a - b) / 0.1,
+                         math.sqrt(self.H) if (b > a - 0.05 or a < 0.85) else 0.0])
+
+
+@pytest.mark.parametrize("H", [100.0, 1000.0])
+def test_a_cliff_ends_the_interval_where_it_stands_whatever_the_steps_height(H):
+    """Bisecting on the cliff meets plateaus of one height on both sides of the true end; a
+    memory of the plateau levels whose scan failed (the first version) skipped the scans
+    inside and put the end at 0.865 (H = 100) or 0.902 (H = 1000)."""
+    sol = Solver(CliffedValley(H), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
+    jac = np.array([[10.0, 0.0], [10.0, -10.0], [0.0, 0.0]])
+    lo = intervals(sol, np.array([1.0, 0.95]), jac, profile=True, s2=1.0)["profile"][0][0]
+    assert lo == pytest.approx(0.85, abs=0.03 * 0.15)
+
+
+def test_a_component_the_jacobian_does_not_see_is_scanned_over_its_whole_box():
+    """A zero Jacobian column: pinv gives it a zero variance, which made a scan of zero
+    width (every point the centre) and a lower end of a at 0.930 against 0.804."""
+    sol = Solver(WalledValley(), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
+    from design.study.lsq import _profile_end
+
+    cov = np.array([[0.005, 0.0], [0.0, 0.0]])
+    x_hat = np.array([1.0, 0.95])
+    lo = _profile_end(sol, x_hat, 0, -1, 1.0, sol.cost(x_hat), T95, cov)
+    h = 0.1 * math.sqrt(T95)
+    assert lo == pytest.approx(1 - h, abs=0.03 * h)
+    pts = np.array(sol.scan_free([1.0, 3.0], [1], np.array([0.4]), n=4))
+    assert np.all((1.6 <= pts[:, 1]) & (pts[:, 1] <= 2.0))  # a centre beyond the box is clipped

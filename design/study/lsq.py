@@ -33,8 +33,9 @@ DEFAULT_BOX = (0.5, 2.0)
 LOSSES = ("soft_l1", "huber", "linear")
 # a profile point's refit of the other inputs: loose (near the minimum the cost is flat in
 # them), but not so loose that it stops short in a valley that runs along a step of the cost
-# (6 evaluations left such a profile's end 4 % short, 10 within 0.5 %); where it ends on a plateau (Δχ² above PLATEAU x the threshold) it is tried again from
-# the best of PROFILE_SCAN points spread over the others' standard errors (x SCAN_SE)
+# (6 evaluations left such a profile's end 4 % short, 10 within 0.5 %); where it ends on a
+# plateau (Δχ² above PLATEAU x the threshold) it is tried again from the best of PROFILE_SCAN
+# points spread over the others' standard errors (x SCAN_SE)
 PROFILE_REFIT = (1e-5, 10)  # (tolerance, evaluations)
 PROFILE_SCAN = 8
 SCAN_SE = 4.0
@@ -155,12 +156,14 @@ class Solver:
         return full(res.x), float(res.cost), res.jac
 
     def scan_free(self, centre, free, spread, n: int | None = None) -> list[np.ndarray]:
-        """``n`` (default :data:`PROFILE_SCAN`) points that are ``centre`` with the ``free``
-        components spread over centre ± ``spread`` (within the box): cell centres of a grid
-        for one component, a scrambled Sobol' sample (seed 0) for several."""
+        """Points that are ``centre`` with the ``free`` components spread over centre ±
+        ``spread``, centre and points within the box: the ``n`` (default
+        :data:`PROFILE_SCAN`) cell centres of a grid for one component, a scrambled Sobol'
+        sample (seed 0) of 2^ceil(log2 n) points for several."""
         n = PROFILE_SCAN if n is None else n
         free = np.asarray(free, dtype=int)
-        c = np.asarray(centre, float)
+        c = np.asarray(centre, float).copy()
+        c[free] = np.clip(c[free], self.lb[free], self.ub[free])
         lo = np.maximum(c[free] - spread, self.lb[free])
         hi = np.minimum(c[free] + spread, self.ub[free])
         if free.size == 1:
@@ -253,11 +256,12 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     slope = cov[free, i] / cov[i, i] if (free and math.isfinite(se) and se > 0) else np.zeros(len(free))
     slope = np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0)
     spread = SCAN_SE * np.sqrt(np.maximum(np.diag(cov)[free], 0.0))
-    spread = np.where(np.isfinite(spread), spread, np.inf)  # not seen: the whole box
+    # a variance that is not finite or zero (pinv of a singular JᵀJ): the component is not
+    # seen by the Jacobian, so its scan is the whole box
+    spread = np.where(np.isfinite(spread) & (spread > 0), spread, np.inf)
     # where the others' refit starts: the last point's refit, or the last inside point's
     # when the last was outside (x̂ itself at first)
     starts = {"inside": np.array(x_hat, float)}
-    walls: list[float] = []  # Δχ² of the plateaus a scan could not leave
     target = math.sqrt(thresh)
 
     def refit(x):
@@ -265,14 +269,14 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
                          max_nfev=PROFILE_REFIT[1])[:2]
 
     def rescan(d, xf, cost):
-        """(x, cost, lower): the refit from the best scanned point of the others if that
-        is lower, else the given refit. The points nearest the centre come first, and the
+        """(x, cost): the refit from the best scanned point of the others if that is
+        lower, else the given refit. The points nearest the centre come first, and the
         first below the threshold ends the scan (a start in the valley is all it needs)."""
         centre = np.array(x_hat, float)
         centre[i] = x_hat[i] + d
         centre[free] = centre[free] + slope * d
         pts = sol.scan_free(centre, free, spread)
-        wid = np.where(np.isfinite(spread) & (spread > 0), spread, 1.0)
+        wid = np.where(np.isfinite(spread), spread, sol.ub[free] - sol.lb[free])
         pts.sort(key=lambda p: float(np.max(np.abs(p[free] - centre[free]) / wid)))
         y, ycost = None, math.inf
         for p in pts:
@@ -284,8 +288,8 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
         if ycost < cost:
             yf, ycost = refit(y)
             if ycost < cost:
-                return yf, ycost, True
-        return xf, cost, False
+                return yf, ycost
+        return xf, cost
 
     def q(d):
         """sqrt(Δχ²) - target at x_i = x̂_i + d, the other components refitted."""
@@ -296,14 +300,11 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
             if not any(np.array_equal(x, c) for c in cands):
                 cands.append(x)
         xf, cost = refit(min(cands, key=sol.cost) if free and len(cands) > 1 else cands[0])
-        level = 2.0 * (cost - c_hat) / s2
-        # a plateau at about the level of one whose scan found nothing lower is the same
-        # step (bisection on a step visits it again and again): not scanned again
-        if free and level > PLATEAU * thresh and not any(abs(level - f) <= 0.02 * f
-                                                         for f in walls):
-            xf, cost, lower = rescan(d, xf, cost)
-            if not lower:
-                walls.append(level)
+        # every plateau point is scanned: a step's height is the same wherever it is met,
+        # so a plateau cannot be told from another by its level (remembering the levels of
+        # failed scans put the ends of a cliff-bounded valley 10-65 % of the way back to x̂)
+        if free and 2.0 * (cost - c_hat) / s2 > PLATEAU * thresh:
+            xf, cost = rescan(d, xf, cost)
         v = math.sqrt(max(2.0 * (cost - c_hat) / s2, 0.0)) - target
         if v < 0:
             starts.pop("warm", None)

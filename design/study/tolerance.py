@@ -140,7 +140,10 @@ def check_present(rig: Rig) -> None:
     try:
         analysable(rig)
     except InputError as err:
-        raise InputError("shaker.damping", rig.shaker.damping, err.allowed) from None
+        if err.field != "zeta_s":
+            raise
+        raise InputError("shaker.damping", rig.shaker.damping,
+                         f"gives zeta_s = {err.value:.3g}, which {err.allowed}") from None
 
 
 def invalid_point(x: float, why: str) -> dict[str, Any]:
