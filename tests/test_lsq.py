@@ -102,3 +102,30 @@ def test_a_component_the_jacobian_does_not_see_is_scanned_over_its_whole_box():
     assert lo == pytest.approx(1 - h, abs=0.03 * h)
     pts = np.array(sol.scan_free([1.0, 3.0], [1], np.array([0.4]), n=4))
     assert np.all((1.6 <= pts[:, 1]) & (pts[:, 1] <= 2.0))  # a centre beyond the box is clipped
+
+
+class ThreeWalled(WalledValley):
+    """WalledValley with a third parameter c tied to a by the residual (c - a)/0.2; x̂ =
+    (1, 0.95, 1). Profiles: a ∈ 1 ∓ 0.196 and b's upper end 0.95 + 0.196, as with two;
+    c's upper end 1.438 (a = b + 0.05 follows c along the step)."""
+
+    w = np.ones(4)
+
+    def residuals(self, x):
+        a, b, c = x
+        return np.append(super().residuals((a, b)), (c - a) / 0.2)
+
+
+def test_with_three_parameters_a_refit_held_at_a_step_is_continued_one_at_a_time():
+    """With two others refitted, one held at the step's edge stopped the other: a's lower
+    end came out at 0.902 and b's upper at 1.027 (against 0.804 and 1.146). One-component
+    refits, then a joint one, free it. Left: c's lower end (0.608 against 0.562), where a and
+    b must move together along the step, which neither refit does."""
+    sol = Solver(ThreeWalled(), lb=[0.0] * 3, ub=[2.0] * 3, f_scale=1.0, loss="linear")
+    jac = np.array([[10.0, 0, 0], [10, -10, 0], [0, 0, 0], [-5, 0, 5]])
+    (alo, ahi), (_, bhi), (_, chi) = intervals(sol, np.array([1.0, 0.95, 1.0]), jac,
+                                               profile=True, s2=1.0)["profile"]
+    h = 0.1 * math.sqrt(T95)
+    assert alo == pytest.approx(1 - h, abs=0.03 * h) and ahi == pytest.approx(1 + h, abs=0.03 * h)
+    assert bhi == pytest.approx(0.95 + h, abs=0.03 * h)
+    assert chi == pytest.approx(1.438, abs=0.03 * 0.438)

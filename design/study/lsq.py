@@ -264,9 +264,21 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     starts = {"inside": np.array(x_hat, float)}
     target = math.sqrt(thresh)
 
-    def refit(x):
-        return sol.local(x, free=free, fixed=x, tol=PROFILE_REFIT[0],
+    def local(x, comps):
+        return sol.local(x, free=comps, fixed=x, tol=PROFILE_REFIT[0],
                          max_nfev=PROFILE_REFIT[1])[:2]
+
+    def refit(x):
+        """The others refitted from x. With two or more of them, a refit that ends above
+        the threshold but not on a plateau is continued one component at a time, then
+        jointly again: one of them held at a step's edge makes every joint trust-region
+        step that moves it across rejected, and the others stop with it."""
+        xf, cost = local(x, free)
+        if len(free) > 1 and thresh < 2.0 * (cost - c_hat) / s2 <= PLATEAU * thresh:
+            for j in free:
+                xf, cost = local(xf, [j])
+            xf, cost = local(xf, free)
+        return xf, cost
 
     def rescan(d, xf, cost):
         """(x, cost): the refit from the best scanned point of the others if that is
