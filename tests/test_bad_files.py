@@ -185,11 +185,11 @@ def test_an_undamped_shaker_is_refused_before_a_tolerance_scan_on_a_pool(tmp_pat
     rig.write_text(TABLE3.read_text().replace("damping = 1.96", "damping = 0.0", 1))
     assert "damping = 0.0" in rig.read_text()
     out = tmp_path / "t.json"
-    assert main(["tolerance", str(rig), "--points", "21", "--workers", "2",
-                 "--json", str(out)]) == 2
-    err = _one_line(capsys)
-    assert "shaker.damping = 0.0: gives zeta_s = 0, which must be positive for the isola" in err
-    assert not out.exists()
+    for scan in (["--workers", "2"], ["--param", "temperature"]):  # a rig input, the room
+        assert main(["tolerance", str(rig), "--points", "21", *scan, "--json", str(out)]) == 2
+        err = _one_line(capsys)
+        assert "shaker.damping = 0.0: gives zeta_s = 0, which must be positive for the isola" in err
+        assert not out.exists()
 
 
 def test_no_command_is_one_line(capsys):

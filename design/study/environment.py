@@ -650,11 +650,12 @@ def environment_interval(rig: Rig, param: str, materials: DriftMaterials,
     ``environment.<name>``. An end of the scan inside the isola is reported open.
     """
     from .executors import map_chunks
-    from .tolerance import check_scan_points, existence_intervals, scan_grid
+    from .tolerance import check_present, check_scan_points, existence_intervals, scan_grid
 
     if param not in ENV_PARAMS:
         raise InputError("--param", param, f"must be one of {', '.join(ENV_PARAMS)} for the "
                          "room's variables")
+    check_present(rig)  # the room moves the lines, never the shaker's damping
     box = _box_of(catalogue_or_box)
     base = base or EnvState(0.0, 0.0, box.settle)
     x0 = {"temperature": base.dT, "humidity": base.dRH,
