@@ -253,8 +253,9 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     free = [j for j in range(x_hat.size) if j != i]
     cov = np.asarray(cov, float)
     se = math.sqrt(max(float(cov[i, i]), 0.0))
-    slope = cov[free, i] / cov[i, i] if (free and math.isfinite(se) and se > 0) else np.zeros(len(free))
-    slope = np.nan_to_num(slope, nan=0.0, posinf=0.0, neginf=0.0)
+    seen = free and math.isfinite(se) and se > 0
+    slope = np.nan_to_num(cov[free, i] / cov[i, i] if seen else np.zeros(len(free)),
+                          nan=0.0, posinf=0.0, neginf=0.0)
     spread = SCAN_SE * np.sqrt(np.maximum(np.diag(cov)[free], 0.0))
     # a variance that is not finite or zero (pinv of a singular JᵀJ): the component is not
     # seen by the Jacobian, so its scan is the whole box
@@ -263,6 +264,9 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     # when the last was outside (x̂ itself at first)
     starts = {"inside": np.array(x_hat, float)}
     target = math.sqrt(thresh)
+
+    def dchi2(cost):
+        return 2.0 * (cost - c_hat) / s2
 
     def local(x, comps):
         return sol.local(x, free=comps, fixed=x, tol=PROFILE_REFIT[0],
@@ -274,7 +278,7 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
         jointly again: one of them held at a step's edge makes every joint trust-region
         step that moves it across rejected, and the others stop with it."""
         xf, cost = local(x, free)
-        if len(free) > 1 and thresh < 2.0 * (cost - c_hat) / s2 <= PLATEAU * thresh:
+        if len(free) > 1 and thresh < dchi2(cost) <= PLATEAU * thresh:
             for j in free:
                 xf, cost = local(xf, [j])
             xf, cost = local(xf, free)
@@ -295,7 +299,7 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
             c = sol.cost(p)
             if c < ycost:
                 y, ycost = p, c
-            if 2.0 * (c - c_hat) / s2 < thresh:
+            if dchi2(c) < thresh:
                 break
         if ycost < cost:
             yf, ycost = refit(y)
@@ -315,9 +319,9 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
         # every plateau point is scanned: a step's height is the same wherever it is met,
         # so a plateau cannot be told from another by its level (remembering the levels of
         # failed scans put the ends of a cliff-bounded valley 10-65 % of the way back to x̂)
-        if free and 2.0 * (cost - c_hat) / s2 > PLATEAU * thresh:
+        if free and dchi2(cost) > PLATEAU * thresh:
             xf, cost = rescan(d, xf, cost)
-        v = math.sqrt(max(2.0 * (cost - c_hat) / s2, 0.0)) - target
+        v = math.sqrt(max(dchi2(cost), 0.0)) - target
         if v < 0:
             starts.pop("warm", None)
             starts["inside"] = xf
