@@ -89,7 +89,30 @@ def test_monodromy_labels_put_the_neimark_sacker_points_where_shooting_does(c1):
     assert ic.stable_hz[1] == pytest.approx(fq.stable_hz[1], abs=0.01)
     assert ic.main_jump.f_hz == pytest.approx(fq.main_jump.f_hz, abs=0.01)
     assert ic.jumps["up"].kind == "neimark_sacker" and ic.jumps["down"].kind == "fold"
-    assert unstable[0] * rp.f_s_hz == pytest.approx(ic.main_jump.f_hz, abs=1e-9)
+    assert unstable[0] == pytest.approx(ic.main_jump.Omega, abs=1e-12)
+
+
+def test_cached_labels_do_not_depend_on_which_point_of_their_cell_came_first(truth):
+    """The labels of the lines' exact law are cached per cell of parameters rounded to six
+    digits. They were computed from the first caller's exact inputs, so the entry depended
+    on the history: here the bands differ in the 11th digit by the order of the calls; at
+    points a finite-difference step apart a noisy Table 3 fit's predicted jump was 29.49999962
+    or 29.50001467 Hz, which put a measured 29.5 Hz step on one branch or the other and
+    changed the fit's cost at its own x̂ by 325 in Δχ² during its profile."""
+    from design.study.inputs import model_inputs
+    from design.study.stepmodel import label_key, params_of
+
+    v1 = model_inputs(truth)
+    v2 = dict(v1, **{"attachment.stretch": v1["attachment.stretch"] * (1 + 1e-7)})
+    (p1, s1), (p2, s2) = params_of(truth, v1), params_of(truth, v2)
+    assert p1 != p2 and label_key(p1, s1) == label_key(p2, s2)  # one cell
+    first, second = MonodromyLabels(truth, "exact"), MonodromyLabels(truth, "exact")
+    for lab in (first, second):
+        lab.window_hz = (13.0, 42.0)
+    first.boundaries(p1, s1, v1)
+    a, _ = first.boundaries(p2, s2, v2)
+    b, _ = second.boundaries(p2, s2, v2)
+    assert a.stable_hz == b.stable_hz and a.main_jump.f_hz == b.main_jump.f_hz
 
 
 def test_the_converged_balance_inner_curve_plugs_in_as_a_label_source(truth, clean):

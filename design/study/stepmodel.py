@@ -50,7 +50,7 @@ temperature, Δ(T) = Δ_ref + drift(T − T_ref).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -135,12 +135,33 @@ def rounded(p: Params) -> Params:
                      for n in ("mu", "Omega0", "gamma", "zeta_s", "zeta")})
 
 
-def label_key(p: Params, scale: Scale | None = None) -> tuple:
+def _round(v):
+    return float(f"{v:.{LABEL_DIGITS}g}") if isinstance(v, (float, int)) and not isinstance(v, bool) else v
+
+
+def label_point(p: Params, scale: Scale | None = None, values: dict | None = None):
+    """(key, p, scale, values), each rounded to LABEL_DIGITS significant digits: a cache of
+    labels stores what was computed from the rounded quantities, so that its entry is a
+    function of its key alone. (Computed from the first caller's exact inputs instead, the
+    lines' exact law made an entry depend on which of the points in its cell came first: a
+    predicted jump 29.49999962 or 29.50001467 Hz by the history, a measured 29.5 Hz step's
+    branch with it, and the fit's cost at one x̂ changed by 325 in Δχ² during its profile.)"""
     q = rounded(p)
-    vals = [q.mu, q.Omega0, q.gamma, q.zeta_s, q.zeta]
+    key = [q.mu, q.Omega0, q.gamma, q.zeta_s, q.zeta]
+    sc = None
     if scale is not None:
-        vals.append(float(f"{scale.f_s_hz or 0.0:.{LABEL_DIGITS}g}"))
-    return tuple(vals)
+        sc = replace(scale, omega_s=_round(scale.omega_s), x_scale=_round(scale.x_scale),
+                     f_s_hz=None if scale.f_s_hz is None else _round(scale.f_s_hz))
+        key += [sc.omega_s, sc.x_scale, sc.f_s_hz or 0.0]
+    vals = None
+    if values is not None:
+        vals = {k: _round(v) for k, v in values.items()}
+        key += sorted(vals.items())
+    return tuple(key), q, sc, vals
+
+
+def label_key(p: Params, scale: Scale | None = None) -> tuple:
+    return label_point(p, scale)[0]
 
 
 class _Cache(dict):
@@ -193,9 +214,11 @@ class InnerCurveLabels(Labels):
 
     def inner(self, p: Params, scale: Scale, values: dict | None = None) -> InnerCurve | None:
         if self.method == "mhb":  # the converged balance's curve: the rig's exact law
-            return self._cache.get_or(label_key(p, scale), lambda: self._mhb(p, values))
-        return self._cache.get_or(label_key(p, scale), lambda: labelled_inner_curve(
-            rounded(p), self.method, scale, self.points, self.window_hz))
+            key, q, _, vals = label_point(p, scale, values)
+            return self._cache.get_or(key, lambda: self._mhb(q, vals))
+        key, q, sc, _ = label_point(p, scale)
+        return self._cache.get_or(key, lambda: labelled_inner_curve(
+            q, self.method, sc, self.points, self.window_hz))
 
     def _mhb(self, p: Params, values: dict | None):
         """``inner_curve(rig, method="mhb")`` of the rig with ``values`` (a method of
@@ -206,7 +229,7 @@ class InnerCurveLabels(Labels):
         from .inputs import rig_with
 
         if self.rig is None or values is None:
-            return inner_curve(rounded(p), method="mhb", law="cubic", points=self.points)
+            return inner_curve(p, method="mhb", law="cubic", points=self.points)
         return inner_curve(rig_with(self.rig, values), method="mhb", points=self.points)
 
 
@@ -413,14 +436,14 @@ class MonodromyLabels(Labels):
         self.rig, self.law, self.H, self.points = rig, law, int(harmonics), int(points)
         self.name = f"mhb monodromy ({law} law, H = {self.H})"
         self._cache = _Cache()
-        self._base = _Cache()
 
     def inner(self, p: Params, scale: Scale, values: dict | None = None) -> InnerCurve | None:
         return self.boundaries(p, scale, values)[0]
 
     def boundaries(self, p: Params, scale: Scale, values: dict | None = None):
-        return self._cache.get_or(label_key(p, scale),
-                                  lambda: self._boundaries(rounded(p), scale, values))
+        exact = self.law == "exact" and self.rig is not None and values is not None
+        key, q, sc, vals = label_point(p, scale, values if exact else None)
+        return self._cache.get_or(key, lambda: self._boundaries(q, sc, vals))
 
     def _boundaries(self, p: Params, scale: Scale, values):
         band = isola_band(p)
