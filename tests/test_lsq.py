@@ -129,3 +129,81 @@ def test_with_three_parameters_a_refit_held_at_a_step_is_continued_one_at_a_time
     assert alo == pytest.approx(1 - h, abs=0.03 * h) and ahi == pytest.approx(1 + h, abs=0.03 * h)
     assert bhi == pytest.approx(0.95 + h, abs=0.03 * h)
     assert chi == pytest.approx(1.438, abs=0.03 * 0.438)
+
+
+class MovingSlot:
+    """Residuals ((a - 1)/0.1, (b - 1.1)/10) plus 10 outside the slot |b - s(a)| ≤ ``half``,
+    s(a) = 1 + ``rate`` (a - 1): the valley of b moves with a, and the Jacobian (of the
+    smooth part) does not see it (its prediction keeps b where it was); x̂ = (1, 1 + half),
+    at the slot's upper edge. The profile of a is ((a - 1)/0.1)² (to 0.005): its ends are
+    1 ∓ 0.1 √3.84."""
+
+    w = np.ones(3)
+
+    def __init__(self, rate, half):
+        self.rate, self.half = rate, half
+
+    def residuals(self, x):
+        a, b = x
+        return np.array([(a - 1) / 0.1, (b - 1.1) / 10,
+                         10.0 if abs(b - (1 + self.rate * (a - 1))) > self.half else 0.0])
+
+    def used(self, x):
+        return np.ones(3, bool)
+
+
+@pytest.mark.parametrize("rate, half", [(3.0, 0.02), (1.5, 0.005), (0.8, 0.005)])
+def test_a_valley_that_moves_with_the_profiled_input_is_followed(rate, half):
+    """A refit of b from the last inside point lands beyond a slot 0.01 wide, and neither the
+    linear prediction nor a scan over b's box finds it: the ends were [1.000, 1.010] (rate
+    1.5) and [1.000, 1.019] (rate 0.8). Now a plateau point is tried again from each nearer
+    inside point, from the secant of the last two inside points' b and from the scans near
+    the last one."""
+    sol = Solver(MovingSlot(rate, half), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0,
+                 loss="linear")
+    jac = np.array([[10.0, 0.0], [0.0, 0.1], [0.0, 0.0]])
+    iv = intervals(sol, np.array([1.0, 1.0 + half]), jac, profile=True, s2=1.0)
+    h = 0.1 * math.sqrt(T95)
+    alo, ahi = iv["profile"][0]
+    assert iv["restarts"] == 0
+    assert alo == pytest.approx(1 - h, abs=0.03 * h) and ahi == pytest.approx(1 + h, abs=0.03 * h)
+
+
+class AxisStep(WalledValley):
+    """Residuals ((a - 1)/0.1, (a - b)/0.1) plus 10 where b > 0.95: the smooth minimum (1, 1) is
+    beyond a step parallel to a; the constrained minimum is (0.975, 0.95), cost 0.0625."""
+
+    def residuals(self, x):
+        a, b = x
+        return np.array([(a - 1) / 0.1, (a - b) / 0.1, 10.0 if b > 0.95 else 0.0])
+
+
+JAC = np.array([[10.0, 0.0], [10.0, -10.0], [0.0, 0.0]])  # of the smooth part
+
+
+def test_a_fit_that_stopped_just_across_a_step_is_polished_back():
+    """From (1, 0.955), 0.005 beyond the step, a local fit goes to the smooth minimum (1, 1)
+    on the plateau (Δχ² + 100) and stays: its gradient does not see the step. The polish's
+    scans near the point find the valley, and its refit ends at the constrained minimum."""
+    sol = Solver(AxisStep(), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
+    x0, c0, _ = sol.local(np.array([1.0, 0.955]))
+    assert x0 == pytest.approx([1.0, 1.0], abs=1e-6) and c0 == pytest.approx(50.0)
+    x, _, moves = sol.polish(x0, JAC, s2=1.0)
+    assert moves >= 1 and x == pytest.approx([0.975, 0.95], abs=0.005)
+    assert sol.cost(x) == pytest.approx(0.0625, abs=0.005)
+    assert sol.polish(x, JAC, s2=1.0)[2] == 0  # at the minimum: no move
+
+
+def test_a_profile_below_the_fit_starts_the_intervals_again_from_there():
+    """Given an x̂ just beyond the step, on the plateau, the profile's refits find costs 100
+    below it in Δχ²: the intervals are those of the true minimum, with out["x"] that minimum
+    and one restart. (Left: a minimum along a step whose edge runs diagonally, e.g.
+    WalledValley's, from a point on that edge: neither a local fit nor the polish, which
+    moves one input at a time, slides along it.)"""
+    sol = Solver(AxisStep(), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
+    good = intervals(sol, np.array([0.975, 0.95]), JAC, profile=True, s2=1.0)
+    bad = intervals(sol, np.array([1.0, 0.96]), JAC, profile=True, s2=1.0)
+    assert good["restarts"] == 0 and bad["restarts"] == 1
+    assert bad["x"] == pytest.approx([0.975, 0.95], abs=0.005)
+    for (a0, a1), (b0, b1) in zip(good["profile"], bad["profile"]):
+        assert b0 == pytest.approx(a0, rel=0.01) and b1 == pytest.approx(a1, rel=0.01)

@@ -471,10 +471,18 @@ def fit_sweeps(rig: Rig, data: MeasuredData, params: Sequence[str] | str = DEFAU
     clock["anchor rounds"] = time.perf_counter()
     x, jac = _reject_outliers(sol, x, jac, notes)
     clock["outliers"] = time.perf_counter()
+    x, jac, _ = sol.polish(x, sol.jacobian(x))
+    clock["polish"] = time.perf_counter()
+    iv = intervals(sol, x, jac, profile)
+    if iv["restarts"]:
+        notes.append(f"the profile intervals found a lower cost than the local fit's and "
+                     f"started again from it ({iv['restarts']} time(s)): the cost has steps "
+                     "(a predicted jump crossing a measured step) that the local fit does not "
+                     "see")
+    x = iv["x"]
+    clock["intervals"] = time.perf_counter()
     cost = sol.cost(x)
     sols = merge_solutions([(x, cost)] + [(y, sol.cost(y)) for y, _ in sols[1:]], sol.lb, sol.ub)
-    iv = intervals(sol, x, jac, profile)
-    clock["intervals"] = time.perf_counter()
     items = list(clock.items())
     notes.append("time: " + ", ".join(f"{k} {b - a:.2f} s" for (_, a), (k, b) in
                                       zip(items[:-1], items[1:]))

@@ -335,6 +335,11 @@ def _assemble(rig, data, obj, sol, x, jac, sols, bx, nominal, names, lab, profil
     from scipy.stats import chi2 as chi2_dist
 
     iv = intervals(sol, x, jac, profile, s2=1.0)
+    if iv["restarts"]:
+        notes.append(f"the profile intervals found a lower χ² than the local fit's and started "
+                     f"again from it ({iv['restarts']} time(s))")
+        sols = merge_solutions([(iv["x"], sol.cost(iv["x"]))] + list(sols), sol.lb, sol.ub)
+    x = iv["x"]
     r = obj.residuals(x)
     used = np.array([m is not None for m in obj.match])
     chi2 = float(np.sum(r[used] ** 2))

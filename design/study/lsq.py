@@ -40,6 +40,16 @@ PROFILE_REFIT = (1e-5, 10)  # (tolerance, evaluations)
 PROFILE_SCAN = 8
 SCAN_SE = 4.0
 PLATEAU = 4.0
+# the scans near a point (a refit's start, the fit's polish): each component moved by
+# ±width·2^-k, k = TRACK_LEVELS..1
+TRACK_LEVELS = 6
+# a profile point this far below x̂ in Δχ² means x̂ was not the minimum: the fit is polished
+# from that point and the intervals start again (at most RESTARTS times); the polish takes
+# a scanned point that is lower by POLISH_GAIN in Δχ²
+BETTER = 0.3
+RESTARTS = 2
+POLISH_GAIN = 0.01
+POLISH_ROUNDS = 3
 
 
 def resolve_params(rig: Rig, names: Sequence[str] | str, data=None,
@@ -155,6 +165,43 @@ class Solver:
                             xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
         return full(res.x), float(res.cost), res.jac
 
+    def jacobian(self, x) -> np.ndarray:
+        """The Jacobian at x for the intervals, scaled by the robust loss as least_squares'
+        ``jac`` is: each column the forward or the backward difference (step ``diff_step``),
+        whichever is smaller. A fit often ends within a step of an edge of the cost (it is
+        pulled there), and the difference across the edge is the step's height over 1e-6:
+        on two noisy Table 3 fits the stretch's backward column was 1.8e6 against a forward
+        14.7, which would have made its standard error 1e5 times too small."""
+        x = np.asarray(x, float)
+        f0 = self.obj.residuals(x)
+        J = np.empty((f0.size, x.size))
+        h = self.diff_step
+        for j in range(x.size):
+            cols = []
+            for sgn in (1.0, -1.0):
+                y = x.copy()
+                y[j] += sgn * h
+                if self.lb[j] <= y[j] <= self.ub[j]:
+                    cols.append((self.obj.residuals(y) - f0) / (sgn * h))
+            J[:, j] = min(cols, key=lambda c: float(np.linalg.norm(c)))
+        return J * self._loss_scale(f0)[:, None]
+
+    def _loss_scale(self, f) -> np.ndarray:
+        """sqrt(ρ' + 2 z ρ''), z = (f / f_scale)²: least_squares' scaling of the Jacobian's
+        rows for the robust loss (at least machine epsilon under the root)."""
+        if self.loss == "linear":
+            return np.ones_like(f)
+        z = (f / self.f) ** 2
+        if self.loss == "soft_l1":
+            t = 1.0 + z
+            r1, r2 = t ** -0.5, -0.5 * t ** -1.5
+        else:  # huber
+            small = z <= 1
+            with np.errstate(divide="ignore"):
+                r1 = np.where(small, 1.0, z ** -0.5)
+                r2 = np.where(small, 0.0, -0.5 * z ** -1.5)
+        return np.sqrt(np.maximum(r1 + 2.0 * r2 * z, np.finfo(float).eps))
+
     def scan_free(self, centre, free, spread, n: int | None = None) -> list[np.ndarray]:
         """Points that are ``centre`` with the ``free`` components spread over centre ±
         ``spread``, centre and points within the box: the ``n`` (default
@@ -175,6 +222,50 @@ class Solver:
         X = np.repeat(c[None, :], len(u), axis=0)
         X[:, free] = lo + u * (hi - lo)
         return list(X)
+
+    def scan_near(self, centre, free, width, levels: int = TRACK_LEVELS) -> list[np.ndarray]:
+        """Points that are ``centre`` with one ``free`` component at a time moved by
+        ±width·2^-k, k = levels..1 (nearest first), within the box."""
+        c = np.asarray(centre, float)
+        out = []
+        for k in range(levels, 0, -1):
+            for n, j in enumerate(np.asarray(free, dtype=int)):
+                for sgn in (-1.0, 1.0):
+                    x = c.copy()
+                    x[j] = min(max(c[j] + sgn * width[n] * 2.0 ** -k, self.lb[j]), self.ub[j])
+                    if x[j] != c[j]:
+                        out.append(x)
+        return out
+
+    def polish(self, x, jac, s2: float | None = None, rounds: int = POLISH_ROUNDS):
+        """(x, jac, moves): x moved off the edge of a step of the cost. A stepped-sine fit's
+        local solver ends where the smooth part pulls it, which is often just across a step
+        from a lower cost (one measured point on the wrong branch, its residual capped by
+        the robust loss): the gradient does not see the step. So: the costs at the points
+        of :meth:`scan_near` (widths 4 standard errors, the box for a component the
+        Jacobian does not see), and a refit from the lowest if it is lower by POLISH_GAIN
+        in Δχ²; ``rounds`` times at most."""
+        x = np.asarray(x, float)
+        moves = 0
+        for _ in range(rounds):
+            c0 = self.cost(x)
+            var = s2 if s2 is not None else robust_variance(
+                self.obj.residuals(x)[self.obj.used(x)], x.size)[0]
+            se = np.sqrt(np.maximum(np.diag(var * np.linalg.pinv(jac.T @ jac)), 0.0))
+            box = self.ub - self.lb
+            width = np.where(np.isfinite(se) & (se > 0), np.minimum(4.0 * se, box), box)
+            best, cbest = None, c0
+            for y in self.scan_near(x, np.arange(x.size), width):
+                c = self.cost(y)
+                if c < cbest:
+                    best, cbest = y, c
+            if best is None or 2.0 * (c0 - cbest) / var <= POLISH_GAIN:
+                break
+            y, cy, _ = self.local(best)
+            if not cy < c0:
+                break
+            x, jac, moves = y, self.jacobian(y), moves + 1
+        return x, jac, moves
 
     def screen(self, n: int, seed: int) -> list[tuple[float, np.ndarray]]:
         """Costs at the nominal point and at a scrambled Sobol' sample of the box, best first."""
@@ -226,8 +317,16 @@ def t95(dof: int) -> float:
     return float(t.ppf(0.975, max(dof, 1)))
 
 
+class _Lower(Exception):
+    """A profile point below x̂ by BETTER in Δχ²: x̂ was not the minimum."""
+
+    def __init__(self, x):
+        super().__init__("a lower cost than the fit's")
+        self.x = x
+
+
 def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
-                 thresh: float, cov, iters: int = 12) -> float | None:
+                 thresh: float, cov, iters: int = 12, lower: bool = False) -> float | None:
     """Where the profile of component ``i`` (the others refitted) rises by Δχ² = ``thresh``
     on ``side`` (+1 / -1) of x̂; None if it stays below inside the box. ``cov``: the
     Jacobian covariance of x̂ (its steps and where the others' refits look).
@@ -247,7 +346,11 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     inside point's values, or the last refit's if that is lower, and one that ends on a
     plateau (Δχ² above PLATEAU x the threshold) is tried again from the best of a scan of
     the others around their linear prediction x̂_j + (C_ji / C_ii) d, over ±SCAN_SE
-    standard errors (within the box).
+    standard errors (within the box), after points near the last inside point's (each
+    other moved by ±2^-k of that spread, nearest first: the valley between two steps can
+    move with x_i faster than the Jacobian's prediction, and x̂ lies at its edge).
+
+    ``lower``: raise :class:`_Lower` at a point below x̂ by BETTER in Δχ².
     """
     bound = sol.ub[i] if side > 0 else sol.lb[i]
     free = [j for j in range(x_hat.size) if j != i]
@@ -263,6 +366,8 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     # where the others' refit starts: the last point's refit, or the last inside point's
     # when the last was outside (x̂ itself at first)
     starts = {"inside": np.array(x_hat, float)}
+    # the last two inside points (d, x): their secant predicts where a moving valley goes
+    track = [(0.0, np.array(x_hat, float))]
     target = math.sqrt(thresh)
 
     def dchi2(cost):
@@ -284,6 +389,22 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
             xf, cost = local(xf, free)
         return xf, cost
 
+    def predicted(d):
+        """x̂ with x_i moved by d and the others along their linear prediction
+        x̂_j + (C_ji / C_ii) d, within the box."""
+        x = np.array(x_hat, float)
+        x[i] = x_hat[i] + d
+        x[free] = np.clip(x[free] + slope * d, sol.lb[free], sol.ub[free])
+        return x
+
+    def secant(d):
+        """The others extrapolated along the last two inside points' secant, within the box."""
+        (d0, x0), (d1, x1) = track
+        x = x1 + (x1 - x0) * (d - d1) / (d1 - d0)
+        x[i] = x_hat[i] + d
+        x[free] = np.clip(x[free], sol.lb[free], sol.ub[free])
+        return x
+
     def rescan(d, xf, cost):
         """(x, cost): the refit from the best scanned point of the others if that is
         lower, else the given refit. The points nearest the centre come first, and the
@@ -294,6 +415,9 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
         pts = sol.scan_free(centre, free, spread)
         wid = np.where(np.isfinite(spread), spread, sol.ub[free] - sol.lb[free])
         pts.sort(key=lambda p: float(np.max(np.abs(p[free] - centre[free]) / wid)))
+        near = starts["inside"].copy()
+        near[i] = x_hat[i] + d
+        pts = sol.scan_near(near, free, np.minimum(wid, sol.ub[free] - sol.lb[free])) + pts
         y, ycost = None, math.inf
         for p in pts:
             c = sol.cost(p)
@@ -315,16 +439,23 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
             x[i] = x_hat[i] + d
             if not any(np.array_equal(x, c) for c in cands):
                 cands.append(x)
+        if free:
+            for x in [predicted(d)] + ([secant(d)] if len(track) == 2 else []):
+                if not any(np.array_equal(x, c) for c in cands):
+                    cands.append(x)
         xf, cost = refit(min(cands, key=sol.cost) if free and len(cands) > 1 else cands[0])
         # every plateau point is scanned: a step's height is the same wherever it is met,
         # so a plateau cannot be told from another by its level (remembering the levels of
         # failed scans put the ends of a cliff-bounded valley 10-65 % of the way back to x̂)
         if free and dchi2(cost) > PLATEAU * thresh:
             xf, cost = rescan(d, xf, cost)
+        if lower and dchi2(cost) < -BETTER:
+            raise _Lower(xf)
         v = math.sqrt(max(dchi2(cost), 0.0)) - target
         if v < 0:
             starts.pop("warm", None)
             starts["inside"] = xf
+            track[:] = [track[-1], (d, xf)] if d != track[-1][0] else [*track[:-1], (d, xf)]
         else:
             starts["warm"] = xf
         return v
@@ -332,52 +463,80 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     room = abs(bound - x_hat[i])
     if room <= 0:
         return None
-    d = min(max(target * se if (math.isfinite(se) and se > 0) else 0.1 * room, 1e-12 * room),
+    c = min(max(target * se if (math.isfinite(se) and se > 0) else 0.1 * room, 1e-12 * room),
             0.5 * room)
-    inside = (0.0, -target)
-    outside = None
-    for _ in range(iters):  # expand
-        v = q(side * d)
-        if v >= 0:
-            outside = (d, v)
-            break
-        inside = (d, v)
-        if d >= room:
-            return None
-        grow = (target / (v + target)) if v + target > 1e-9 else 4.0
-        d = min(d * min(max(grow, 1.5), 4.0), room)
-    if outside is None:
-        return None
-    (a, fa), (b, fb) = inside, outside
-    keep, width = 0, b - a
-    for _ in range(iters):  # Illinois regula falsi on [a (inside), b (outside)], bisecting
-        if b - a <= 0.04 * b:  # when a step did not halve the bracket (a step-like profile)
-            break
-        if b - a > 0.5 * width:
-            c = 0.5 * (a + b)
-        else:
-            c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
-            c = min(max(c, a + 0.05 * (b - a)), b - 0.05 * (b - a))
-        width = b - a
+    # a point whose refit ends on a plateau may be a refit that did not find the valley: it
+    # is outside only provisionally, and is tried again from each nearer inside point
+    plateau = math.sqrt(PLATEAU * thresh) - target
+    a, fa = 0.0, -target
+    b = fb = fb_raw = None
+    retry, keep, width, grow = False, 0, math.inf, 4.0
+    for _ in range(2 * iters):
+        if b is None:  # outward steps
+            if a > 0:
+                c = min(a * grow, room)
+        elif retry:
+            c, retry = b, False
+        else:  # Illinois regula falsi on [a (inside), b (outside)], bisecting when a step
+            if b - a <= 0.04 * b:  # did not halve the bracket (a step-like profile)
+                break
+            if b - a > 0.5 * width:
+                c = 0.5 * (a + b)
+            else:
+                c = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+                c = min(max(c, a + 0.05 * (b - a)), b - 0.05 * (b - a))
+            width = b - a
         fc = q(side * c)
-        if abs(fc) <= 0.03 * target:
+        if b is not None and abs(fc) <= 0.03 * target:
             return float(x_hat[i] + side * c)
         if fc < 0:
+            if b is not None and c == b:  # the retried point is inside: outward again
+                b, keep, width = None, 0, math.inf
             a, fa = c, fc
-            fb = fb / 2 if keep == 1 else fb
-            keep = 1
+            if b is None:
+                if c >= room:
+                    return None
+                g = (target / (fc + target)) if fc + target > 1e-9 else 4.0
+                grow = min(max(g, 1.5), 4.0)
+            else:
+                retry = fb_raw > plateau
+                fb = fb / 2 if keep == 1 else fb
+                keep = 1
+        elif b is not None and c == b:  # the retried point is outside again
+            fb = fb_raw = fc
         else:
-            b, fb = c, fc
+            b, fb, fb_raw = c, fc, fc
             fa = fa / 2 if keep == -1 else fa
             keep = -1
+    if b is None:
+        return None
     return float(x_hat[i] + side * 0.5 * (a + b))
 
 
-def intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None = None) -> dict:
+def intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None = None,
+              restarts: int = RESTARTS) -> dict:
     """Jacobian covariance, correlation and (optionally) profile-likelihood ends, in x.
 
     ``s2``: the residuals' known variance (then the normal quantile, Δχ² = 3.84); default
-    the robust estimate with Student's t on the inliers' degrees of freedom."""
+    the robust estimate with Student's t on the inliers' degrees of freedom.
+
+    A profile that finds a cost below x̂'s (by BETTER in Δχ²) shows that x̂ was not the
+    minimum: the fit is refitted and polished from there and everything computed again, up
+    to ``restarts`` times. ``out["x"]`` is the final x̂ (the caller's, if no restart) and
+    ``out["restarts"]`` their number."""
+    if profile and restarts > 0:
+        try:
+            return _intervals(sol, x_hat, jac, profile, s2, lower=True)
+        except _Lower as low:
+            x = sol.local(low.x)[0]
+            x, jac, _ = sol.polish(x, sol.jacobian(x), s2)
+            out = intervals(sol, x, jac, profile, s2, restarts - 1)
+            out["restarts"] += 1
+            return out
+    return _intervals(sol, x_hat, jac, profile, s2, lower=False)
+
+
+def _intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None, lower: bool) -> dict:
     r = sol.obj.residuals(x_hat)
     used = sol.obj.used(x_hat)
     p = x_hat.size
@@ -398,12 +557,12 @@ def intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None = None) -
     tq = t95(dof) if dof is not None else 1.959963984540054
     out = {"s2": s2, "cov": cov, "se": se, "corr": corr, "t": tq, "dof": dof, "n_used": n_used,
            "jac_ci": [(x_hat[i] - tq * se[i], x_hat[i] + tq * se[i]) for i in range(p)],
-           "profile": [None] * p}
+           "profile": [None] * p, "x": np.asarray(x_hat, float), "restarts": 0}
     if profile:
         c_hat = sol.cost(x_hat)
         for i in range(p):
-            lo = _profile_end(sol, x_hat, i, -1, s2, c_hat, tq * tq, cov)
-            hi = _profile_end(sol, x_hat, i, +1, s2, c_hat, tq * tq, cov)
+            lo = _profile_end(sol, x_hat, i, -1, s2, c_hat, tq * tq, cov, lower=lower)
+            hi = _profile_end(sol, x_hat, i, +1, s2, c_hat, tq * tq, cov, lower=lower)
             out["profile"][i] = (lo, hi)
     return out
 
