@@ -417,7 +417,11 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
         pts.sort(key=lambda p: float(np.max(np.abs(p[free] - centre[free]) / wid)))
         near = starts["inside"].copy()
         near[i] = x_hat[i] + d
-        pts = sol.scan_near(near, free, np.minimum(wid, sol.ub[free] - sol.lb[free])) + pts
+        # one other input: the points near the last inside one cover its range; several:
+        # the scrambled scan adds joint moves (it cost 8 evaluations a plateau point, a
+        # fifth of the benchmark fit's time, and found nothing more with one)
+        pts = sol.scan_near(near, free, np.minimum(wid, sol.ub[free] - sol.lb[free])) + (
+            pts if len(free) > 1 else [])
         y, ycost = None, math.inf
         for p in pts:
             c = sol.cost(p)
@@ -466,10 +470,13 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     c = min(max(target * se if (math.isfinite(se) and se > 0) else 0.1 * room, 1e-12 * room),
             0.5 * room)
     # a point whose refit ends on a plateau may be a refit that did not find the valley: it
-    # is outside only provisionally, and is tried again from each nearer inside point
+    # is outside only provisionally, and is tried again once an inside point has halved the
+    # distance to it since it was last tried (each time after an inside point tried it
+    # again at a cliff 0.3-0.6 away four times, 2 s of a 5 s end on the benchmark's data)
     plateau = math.sqrt(PLATEAU * thresh) - target
     a, fa = 0.0, -target
     b = fb = fb_raw = None
+    gap = math.inf  # b - a when b was last tried
     retry, keep, width, grow = False, 0, math.inf, 4.0
     for _ in range(2 * iters):
         if b is None:  # outward steps
@@ -499,13 +506,15 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
                 g = (target / (fc + target)) if fc + target > 1e-9 else 4.0
                 grow = min(max(g, 1.5), 4.0)
             else:
-                retry = fb_raw > plateau
+                retry = fb_raw > plateau and b - a <= 0.5 * gap
                 fb = fb / 2 if keep == 1 else fb
                 keep = 1
         elif b is not None and c == b:  # the retried point is outside again
             fb = fb_raw = fc
+            gap = b - a
         else:
             b, fb, fb_raw = c, fc, fc
+            gap = b - a
             fa = fa / 2 if keep == -1 else fa
             keep = -1
     if b is None:
