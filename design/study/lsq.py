@@ -429,7 +429,9 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
                 y, ycost = p, c
             if dchi2(c) < thresh:
                 break
-        if ycost < cost:
+        # a refit from a scanned point still on a plateau stays on it (the cost is flat
+        # there): only one off the plateaus is refitted
+        if ycost < cost and dchi2(ycost) <= PLATEAU * thresh:
             yf, ycost = refit(y)
             if ycost < cost:
                 return yf, ycost

@@ -345,7 +345,7 @@ def _balanced(sys, Om, r, p: Params, H: int):
             x = x + dx
             ok = fin & (np.max(np.abs(dx), axis=1) <= 1e-12 * np.maximum(np.max(np.abs(x), axis=1), 1e-300))
             if ok.all():
-                break
+                return x, bs, ok
         R = np.max(np.abs(jacobian(x, Om, sys, bs)[0]), axis=1)
     return x, bs, ok | (R < 1e-10)
 
