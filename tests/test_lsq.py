@@ -158,7 +158,7 @@ def test_a_valley_that_moves_with_the_profiled_input_is_followed(rate, half):
     linear prediction nor a scan over b's box finds it: the ends were [1.000, 1.019] (rate
     0.8). Now a plateau point is tried again from nearer inside points, from the secant of
     the last two inside points' b and from the scans near the last one. Left: at rate 1.5
-    the upper end comes out at 1.105 (a slot half a percent of the box wide, moving faster
+    the upper end comes out at 1.105 of 1.196 (a slot half a percent of the box wide, faster
     than the scans' offsets resolve)."""
     sol = Solver(MovingSlot(rate, half), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0,
                  loss="linear")
