@@ -208,3 +208,15 @@ def test_a_profile_below_the_fit_starts_the_intervals_again_from_there():
     assert bad["x"] == pytest.approx([0.975, 0.95], abs=0.005)
     for (a0, a1), (b0, b1) in zip(good["profile"], bad["profile"]):
         assert b0 == pytest.approx(a0, rel=0.01) and b1 == pytest.approx(a1, rel=0.01)
+
+
+def test_the_intervals_jacobian_takes_the_side_that_does_not_cross_a_step():
+    """At (1, 0.95) the step (b > a - 0.05) is 1e-6 above b: the forward difference in b
+    crosses it (10/1e-6), the backward one does not; a box narrower than the difference step
+    uses its farther bound."""
+    sol = Solver(WalledValley(), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
+    J = sol.jacobian(np.array([1.0, 0.95]))
+    assert J == pytest.approx(np.array([[10.0, 0.0], [10.0, -10.0], [0.0, 0.0]]), abs=1e-4)
+    narrow = Solver(WalledValley(), lb=[0.0, 0.9], ub=[2.0, 0.9 + 1e-7], f_scale=1.0,
+                    loss="linear")
+    assert narrow.jacobian(np.array([1.0, 0.9 + 5e-8]))[:2] == pytest.approx(J[:2], abs=1e-4)

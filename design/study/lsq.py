@@ -183,6 +183,10 @@ class Solver:
                 y[j] += sgn * h
                 if self.lb[j] <= y[j] <= self.ub[j]:
                     cols.append((self.obj.residuals(y) - f0) / (sgn * h))
+            if not cols:  # a box narrower than the step: to its farther bound
+                y = x.copy()
+                y[j] = self.ub[j] if self.ub[j] - x[j] >= x[j] - self.lb[j] else self.lb[j]
+                cols.append((self.obj.residuals(y) - f0) / (y[j] - x[j]))
             J[:, j] = min(cols, key=lambda c: float(np.linalg.norm(c)))
         return J * self._loss_scale(f0)[:, None]
 
