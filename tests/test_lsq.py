@@ -135,7 +135,7 @@ class MovingSlot:
     """Residuals ((a - 1)/0.1, (b - 1.1)/10) plus 10 outside the slot |b - s(a)| ≤ ``half``,
     s(a) = 1 + ``rate`` (a - 1): the valley of b moves with a, and the Jacobian (of the
     smooth part) does not see it (its prediction keeps b where it was); x̂ = (1, 1 + half),
-    at the slot's upper edge. The profile of a is ((a - 1)/0.1)² (to 0.005): its ends are
+    at the slot's upper edge (just inside it). The profile of a is ((a - 1)/0.1)² (to 0.005): its ends are
     1 ∓ 0.1 √3.84."""
 
     w = np.ones(3)
@@ -163,7 +163,9 @@ def test_a_valley_that_moves_with_the_profiled_input_is_followed(rate, half):
     sol = Solver(MovingSlot(rate, half), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0,
                  loss="linear")
     jac = np.array([[10.0, 0.0], [0.0, 0.1], [0.0, 0.0]])
-    iv = intervals(sol, np.array([1.0, 1.0 + half]), jac, profile=True, s2=1.0)
+    x_hat = np.array([1.0, 1.0 + half * (1 - 1e-9)])  # inside the slot despite rounding
+    assert sol.cost(x_hat) < 1
+    iv = intervals(sol, x_hat, jac, profile=True, s2=1.0)
     h = 0.1 * math.sqrt(T95)
     alo, ahi = iv["profile"][0]
     assert iv["restarts"] == 0
@@ -220,3 +222,21 @@ def test_the_intervals_jacobian_takes_the_side_that_does_not_cross_a_step():
     narrow = Solver(WalledValley(), lb=[0.0, 0.9], ub=[2.0, 0.9 + 1e-7], f_scale=1.0,
                     loss="linear")
     assert narrow.jacobian(np.array([1.0, 0.9 + 5e-8]))[:2] == pytest.approx(J[:2], abs=1e-4)
+
+
+def test_an_end_at_the_estimate_stops_early_and_is_named():
+    """A cliff at x̂ itself (a < 1): every point below is outside, the bisection toward x̂
+    stops at 1/64 of the first step instead of spending its whole budget, and the end is
+    listed in ``at_estimate`` with a note."""
+    from design.study.lsq import at_estimate_notes
+
+    sol = Solver(CliffedValley(100.0), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0,
+                 loss="linear")
+    sol.obj.residuals = lambda x, f=sol.obj.residuals: f(x) + np.array(
+        [0.0, 0.0, 10.0 * (x[0] < 1.0 - 1e-12)])
+    iv = intervals(sol, np.array([1.0, 0.95]), JAC, profile=True, s2=1.0)
+    lo, hi = iv["profile"][0]
+    h = 0.1 * math.sqrt(T95)
+    assert abs(lo - 1.0) < 0.02 * h and hi == pytest.approx(1 + h, abs=0.03 * h)
+    assert (0, "below") in iv["at_estimate"] and (0, "above") not in iv["at_estimate"]
+    assert "rises past the threshold at once below" in at_estimate_notes(iv, ["a", "b"])[0]

@@ -49,8 +49,8 @@ from ..rig import Rig
 from ..simulation.stepped import JUMP_RATIO, detect_jumps
 from .inputs import model_inputs, rig_with, unit
 from .measured import MeasuredData, simulated_law
-from .lsq import (LOSSES, Solver, distinct_starts, intervals, merge_solutions, parse_box,
-                  resolve_params, robust_variance, value_of)
+from .lsq import (LOSSES, Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
+                  parse_box, resolve_params, robust_variance, value_of)
 from .stepmodel import (BRANCH_OF, DETACHED_LOWER, MAIN, MAIN_HIGH, MAIN_LOW, Corrections, Labels,
                         MonodromyLabels, StepModel, make_labels)
 
@@ -471,7 +471,10 @@ def fit_sweeps(rig: Rig, data: MeasuredData, params: Sequence[str] | str = DEFAU
     clock["anchor rounds"] = time.perf_counter()
     x, jac = _reject_outliers(sol, x, jac, notes)
     clock["outliers"] = time.perf_counter()
-    x, jac, _ = sol.polish(x, sol.jacobian(x))
+    x, jac, moves = sol.polish(x, sol.jacobian(x))
+    if moves and corr is not None:  # the corrections were anchored before the polish moved x
+        x, _ = _anchor_rounds(sol, model, corr, rig, x, jac, max_rounds, notes)
+        jac = sol.jacobian(x)
     clock["polish"] = time.perf_counter()
     iv = intervals(sol, x, jac, profile)
     if iv["restarts"]:
@@ -479,6 +482,13 @@ def fit_sweeps(rig: Rig, data: MeasuredData, params: Sequence[str] | str = DEFAU
                      f"started again from it ({iv['restarts']} time(s)): the cost has steps "
                      "(a predicted jump crossing a measured step) that the local fit does not "
                      "see")
+        if corr is not None:  # anchored at the restarted fit, the intervals once more
+            x, _ = _anchor_rounds(sol, model, corr, rig, iv["x"], sol.jacobian(iv["x"]),
+                                  max_rounds, notes)
+            n = iv["restarts"]
+            iv = intervals(sol, x, sol.jacobian(x), profile, restarts=0)
+            iv["restarts"] = n
+    notes.extend(at_estimate_notes(iv, names))
     x = iv["x"]
     clock["intervals"] = time.perf_counter()
     cost = sol.cost(x)

@@ -48,8 +48,8 @@ import numpy as np
 from ..errors import InputError
 from ..rig import Rig
 from .inputs import model_inputs, rig_with, unit
-from .lsq import (Solver, distinct_starts, intervals, merge_solutions, parse_box,
-                  resolve_params, value_of)
+from .lsq import (Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
+                  parse_box, resolve_params, value_of)
 from .measured import cell_frequency, cell_number, check_drive_frequencies, check_label, read_table
 from .stepmodel import Labels, make_labels, params_of
 
@@ -338,7 +338,17 @@ def _assemble(rig, data, obj, sol, x, jac, sols, bx, nominal, names, lab, profil
     if iv["restarts"]:
         notes.append(f"the profile intervals found a lower χ² than the local fit's and started "
                      f"again from it ({iv['restarts']} time(s))")
-        sols = merge_solutions([(iv["x"], sol.cost(iv["x"]))] + list(sols), sol.lb, sol.ub)
+        again = match_jumps(data.jumps, obj.candidates(iv["x"]))
+        if again != obj.match:
+            notes.append("the match of measured to model jumps changed there; refitted")
+            obj.match = again
+            x1 = sol.local(iv["x"])[0]
+            n = iv["restarts"]
+            iv = intervals(sol, x1, sol.jacobian(x1), profile, s2=1.0, restarts=0)
+            iv["restarts"] = n
+        # the stuck fit (solutions[0]) is not a local minimum of its own
+        sols = merge_solutions([(iv["x"], sol.cost(iv["x"]))] + list(sols[1:]), sol.lb, sol.ub)
+    notes.extend(at_estimate_notes(iv, names))
     x = iv["x"]
     r = obj.residuals(x)
     used = np.array([m is not None for m in obj.match])

@@ -183,6 +183,7 @@ class Solver:
                 y[j] += sgn * h
                 if self.lb[j] <= y[j] <= self.ub[j]:
                     cols.append((self.obj.residuals(y) - f0) / (sgn * h))
+            cols = [c for c in cols if np.all(np.isfinite(c))] or cols
             if not cols:  # a box narrower than the step: to its farther bound
                 y = x.copy()
                 y[j] = self.ub[j] if self.ub[j] - x[j] >= x[j] - self.lb[j] else self.lb[j]
@@ -484,6 +485,7 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     b = fb = fb_raw = None
     gap = math.inf  # b - a when b was last tried
     retry, keep, width, grow = False, 0, math.inf, 4.0
+    first = c
     for _ in range(2 * iters):
         if b is None:  # outward steps
             if a > 0:
@@ -492,6 +494,8 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
             c, retry = b, False
         else:  # Illinois regula falsi on [a (inside), b (outside)], bisecting when a step
             if b - a <= 0.04 * b:  # did not halve the bracket (a step-like profile)
+                break
+            if a == 0 and b <= first / 64:  # above the threshold at once: a step at x̂
                 break
             if b - a > 0.5 * width:
                 c = 0.5 * (a + b)
@@ -517,7 +521,7 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
                 keep = 1
         elif b is not None and c == b:  # the retried point is outside again
             fb = fb_raw = fc
-            gap = b - a
+            gap, keep = b - a, -1
         else:
             b, fb, fb_raw = c, fc, fc
             gap = b - a
@@ -526,6 +530,13 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     if b is None:
         return None
     return float(x_hat[i] + side * 0.5 * (a + b))
+
+
+def at_estimate_notes(iv: dict, names: Sequence[str]) -> list[str]:
+    """The notes for the profile ends that lie at the estimate (``iv["at_estimate"]``)."""
+    return [f"the profile of {names[i]} rises past the threshold at once {side} the estimate: "
+            "a step of the cost lies at the fit (or a valley the refits did not find), and "
+            "that end of its interval is the estimate itself" for i, side in iv["at_estimate"]]
 
 
 def intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None = None,
@@ -572,13 +583,20 @@ def _intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None, lower: 
     tq = t95(dof) if dof is not None else 1.959963984540054
     out = {"s2": s2, "cov": cov, "se": se, "corr": corr, "t": tq, "dof": dof, "n_used": n_used,
            "jac_ci": [(x_hat[i] - tq * se[i], x_hat[i] + tq * se[i]) for i in range(p)],
-           "profile": [None] * p, "x": np.asarray(x_hat, float), "restarts": 0}
+           "profile": [None] * p, "x": np.asarray(x_hat, float), "restarts": 0,
+           "at_estimate": []}
     if profile:
         c_hat = sol.cost(x_hat)
         for i in range(p):
             lo = _profile_end(sol, x_hat, i, -1, s2, c_hat, tq * tq, cov, lower=lower)
             hi = _profile_end(sol, x_hat, i, +1, s2, c_hat, tq * tq, cov, lower=lower)
             out["profile"][i] = (lo, hi)
+            # an end within 2 % of the Jacobian's half-width: the profile rose past the
+            # threshold at once, a step of the cost at x̂ (or a valley no refit found)
+            near = 0.02 * tq * se[i] if math.isfinite(se[i]) and se[i] > 0 else 0.0
+            for side, e in (("below", lo), ("above", hi)):
+                if e is not None and abs(e - x_hat[i]) <= near:
+                    out["at_estimate"].append((i, side))
     return out
 
 

@@ -136,7 +136,9 @@ def rounded(p: Params) -> Params:
 
 
 def _round(v):
-    return float(f"{v:.{LABEL_DIGITS}g}") if isinstance(v, (float, int)) and not isinstance(v, bool) else v
+    if isinstance(v, (float, int)) and not isinstance(v, bool):
+        return float(f"{v:.{LABEL_DIGITS}g}")
+    return v
 
 
 def label_point(p: Params, scale: Scale | None = None, values: dict | None = None):
