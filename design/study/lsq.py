@@ -34,7 +34,8 @@ LOSSES = ("soft_l1", "huber", "linear")
 # a profile point's refit of the other inputs: loose (near the minimum the cost is flat in
 # them), but not so loose that it stops short in a valley that runs along a step of the cost
 # (6 evaluations left such a profile's end 4 % short, 10 within 0.5 %); where it ends on a
-# plateau (Δχ² above PLATEAU x the threshold) it is tried again from the best of PROFILE_SCAN
+# plateau (Δχ² above PLATEAU x the threshold) it is tried again from points near the last
+# inside point (TRACK_LEVELS) and, with two or more others, from the best of PROFILE_SCAN
 # points spread over the others' standard errors (x SCAN_SE)
 PROFILE_REFIT = (1e-5, 10)  # (tolerance, evaluations)
 PROFILE_SCAN = 8
@@ -347,13 +348,17 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     (the smooth part of the cost pulls across it), so a refit from x̂'s values, or from the
     last point's, can land on one and stay: the interval then shrank to x̂ on that side and
     missed the true value (3 of 6 noisy sweep sets of the Table 3 rig, and c₁'s ends were
-    10 % narrow on the identify benchmark's Drake data). So each refit starts from the last
-    inside point's values, or the last refit's if that is lower, and one that ends on a
-    plateau (Δχ² above PLATEAU x the threshold) is tried again from the best of a scan of
-    the others around their linear prediction x̂_j + (C_ji / C_ii) d, over ±SCAN_SE
-    standard errors (within the box), after points near the last inside point's (each
-    other moved by ±2^-k of that spread, nearest first: the valley between two steps can
-    move with x_i faster than the Jacobian's prediction, and x̂ lies at its edge).
+    10 % narrow on the identify benchmark's Drake data; Δ's lower end 5x too close on the
+    notebook's data, where the valley between two steps moved with x_i faster than the
+    Jacobian predicts). So each refit starts from the lowest of: the last inside point's
+    values (or the last refit's), their linear prediction x̂_j + (C_ji / C_ii) d, and the
+    secant through the last two inside points. One that ends on a plateau (Δχ² above
+    PLATEAU x the threshold) is tried again from the points near the last inside point's
+    values (each other moved by ±2^-k of ±SCAN_SE standard errors, nearest first) and, with
+    two or more others, from a scrambled scan around the linear prediction; only a scanned
+    point off the plateaus is refitted. A plateau point is outside only provisionally: once
+    an inside point has halved the distance to it, it is tried again from there. An end
+    whose every point is outside (a step at x̂) stops at 1/64 of the first step.
 
     ``lower``: raise :class:`_Lower` at a point below x̂ by BETTER in Δχ².
     """
