@@ -243,13 +243,22 @@ class Solver:
                         out.append(x)
         return out
 
+    def widths(self, se, comps=None, clip: bool = True) -> np.ndarray:
+        """SCAN_SE standard errors ``se`` of the components ``comps`` (all by default), at
+        most their box (``clip``); the whole box for one the Jacobian does not see (a
+        variance that is zero or not finite, from the pinv of a singular JᵀJ)."""
+        box = self.ub - self.lb if comps is None else (self.ub - self.lb)[comps]
+        se = np.asarray(se, float)
+        seen = np.isfinite(se) & (se > 0)
+        w = SCAN_SE * np.where(seen, se, 0.0)
+        return np.where(seen, np.minimum(w, box) if clip else w, box)
+
     def polish(self, x, jac, s2: float | None = None, rounds: int = POLISH_ROUNDS):
         """(x, jac, moves): x moved off the edge of a step of the cost. A stepped-sine fit's
         local solver ends where the smooth part pulls it, which is often just across a step
         from a lower cost (one measured point on the wrong branch, its residual capped by
         the robust loss): the gradient does not see the step. So: the costs at the points
-        of :meth:`scan_near` (widths 4 standard errors, the box for a component the
-        Jacobian does not see), and a refit from the lowest if it is lower by POLISH_GAIN
+        of :meth:`scan_near` (widths :meth:`widths`), and a refit from the lowest if it is lower by POLISH_GAIN
         in Δχ²; ``rounds`` times at most."""
         x = np.asarray(x, float)
         moves = 0
@@ -258,10 +267,8 @@ class Solver:
             var = s2 if s2 is not None else robust_variance(
                 self.obj.residuals(x)[self.obj.used(x)], x.size)[0]
             se = np.sqrt(np.maximum(np.diag(var * np.linalg.pinv(jac.T @ jac)), 0.0))
-            box = self.ub - self.lb
-            width = np.where(np.isfinite(se) & (se > 0), np.minimum(4.0 * se, box), box)
             best, cbest = None, c0
-            for y in self.scan_near(x, np.arange(x.size), width):
+            for y in self.scan_near(x, np.arange(x.size), self.widths(se)):
                 c = self.cost(y)
                 if c < cbest:
                     best, cbest = y, c
@@ -369,15 +376,13 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
     seen = free and math.isfinite(se) and se > 0
     slope = np.nan_to_num(cov[free, i] / cov[i, i] if seen else np.zeros(len(free)),
                           nan=0.0, posinf=0.0, neginf=0.0)
-    spread = SCAN_SE * np.sqrt(np.maximum(np.diag(cov)[free], 0.0))
-    # a variance that is not finite or zero (pinv of a singular JᵀJ): the component is not
-    # seen by the Jacobian, so its scan is the whole box
-    spread = np.where(np.isfinite(spread) & (spread > 0), spread, np.inf)
-    # where the others' refit starts: the last point's refit, or the last inside point's
-    # when the last was outside (x̂ itself at first)
-    starts = {"inside": np.array(x_hat, float)}
-    # the last two inside points (d, x): their secant predicts where a moving valley goes
+    sd = np.sqrt(np.maximum(np.diag(cov)[free], 0.0))
+    spread = sol.widths(sd, free)
+    # the last two inside points (d, x), x̂ at first: a refit starts from the last one's
+    # values (or the last refit's, ``warm``, when that was outside), and their secant
+    # predicts where a moving valley goes
     track = [(0.0, np.array(x_hat, float))]
+    warm = None
     target = math.sqrt(thresh)
 
     def dchi2(cost):
@@ -419,19 +424,20 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
         """(x, cost): the refit from the best scanned point of the others if that is
         lower, else the given refit. The points nearest the centre come first, and the
         first below the threshold ends the scan (a start in the valley is all it needs)."""
-        centre = np.array(x_hat, float)
-        centre[i] = x_hat[i] + d
-        centre[free] = centre[free] + slope * d
-        pts = sol.scan_free(centre, free, spread)
-        wid = np.where(np.isfinite(spread), spread, sol.ub[free] - sol.lb[free])
-        pts.sort(key=lambda p: float(np.max(np.abs(p[free] - centre[free]) / wid)))
-        near = starts["inside"].copy()
+        near = track[-1][1].copy()
         near[i] = x_hat[i] + d
+        pts = sol.scan_near(near, free, spread)
         # one other input: the points near the last inside one cover its range; several:
         # the scrambled scan adds joint moves (it cost 8 evaluations a plateau point, a
         # fifth of the benchmark fit's time, and found nothing more with one)
-        pts = sol.scan_near(near, free, np.minimum(wid, sol.ub[free] - sol.lb[free])) + (
-            pts if len(free) > 1 else [])
+        if len(free) > 1:
+            centre = np.array(x_hat, float)
+            centre[i] = x_hat[i] + d
+            centre[free] = centre[free] + slope * d
+            scan = sol.scan_free(centre, free, spread)
+            unit = sol.widths(sd, free, clip=False)  # nearest first, in standard errors
+            scan.sort(key=lambda p: float(np.max(np.abs(p[free] - centre[free]) / unit)))
+            pts += scan
         y, ycost = None, math.inf
         for p in pts:
             c = sol.cost(p)
@@ -449,8 +455,11 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
 
     def q(d):
         """sqrt(Δχ²) - target at x_i = x̂_i + d, the other components refitted."""
+        nonlocal warm
         cands = []
-        for y in starts.values():
+        for y in (track[-1][1], warm):
+            if y is None:
+                continue
             x = y.copy()
             x[i] = x_hat[i] + d
             if not any(np.array_equal(x, c) for c in cands):
@@ -468,12 +477,11 @@ def _profile_end(sol: Solver, x_hat, i: int, side: int, s2: float, c_hat: float,
         if lower and dchi2(cost) < -BETTER:
             raise _Lower(xf)
         v = math.sqrt(max(dchi2(cost), 0.0)) - target
-        if v < 0:
-            starts.pop("warm", None)
-            starts["inside"] = xf
-            track[:] = [track[-1], (d, xf)] if d != track[-1][0] else [*track[:-1], (d, xf)]
+        if v < 0:  # inside points lie ever farther from x̂: the secant's d's differ
+            warm = None
+            track[:] = [track[-1], (d, xf)]
         else:
-            starts["warm"] = xf
+            warm = xf
         return v
 
     room = abs(bound - x_hat[i])
