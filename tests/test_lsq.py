@@ -204,9 +204,14 @@ def test_a_profile_below_the_fit_starts_the_intervals_again_from_there():
     WalledValley's, from a point on that edge: neither a local fit nor the polish, which
     moves one input at a time, slides along it.)"""
     sol = Solver(AxisStep(), lb=[0.0, 0.0], ub=[2.0, 2.0], f_scale=1.0, loss="linear")
-    good = intervals(sol, np.array([0.975, 0.95]), JAC, profile=True, s2=1.0)
-    bad = intervals(sol, np.array([1.0, 0.96]), JAC, profile=True, s2=1.0)
+    seen = []  # the caller's hook for the state that follows the fit
+    good = intervals(sol, np.array([0.975, 0.95]), JAC, profile=True, s2=1.0,
+                     moved=lambda y: seen.append(y) or y)
+    assert not seen
+    bad = intervals(sol, np.array([1.0, 0.96]), JAC, profile=True, s2=1.0,
+                    moved=lambda y: seen.append(y) or y)
     assert good["restarts"] == 0 and bad["restarts"] == 1
+    assert len(seen) == 1 and seen[0] == pytest.approx(bad["x"])
     assert bad["x"] == pytest.approx([0.975, 0.95], abs=0.005)
     for (a0, a1), (b0, b1) in zip(good["profile"], bad["profile"]):
         assert b0 == pytest.approx(a0, rel=0.01) and b1 == pytest.approx(a1, rel=0.01)

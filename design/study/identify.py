@@ -471,23 +471,21 @@ def fit_sweeps(rig: Rig, data: MeasuredData, params: Sequence[str] | str = DEFAU
     clock["anchor rounds"] = time.perf_counter()
     x, jac = _reject_outliers(sol, x, jac, notes)
     clock["outliers"] = time.perf_counter()
+    def moved(y):  # the corrections were anchored where the fit was before it moved
+        return _anchor_rounds(sol, model, corr, rig, y, sol.jacobian(y), max_rounds, notes)[0]
+
+    hook = moved if corr is not None else None
     x, jac, moves = sol.polish(x, sol.jacobian(x))
-    if moves and corr is not None:  # the corrections were anchored before the polish moved x
-        x, _ = _anchor_rounds(sol, model, corr, rig, x, jac, max_rounds, notes)
+    if moves and hook is not None:
+        x = hook(x)
         jac = sol.jacobian(x)
     clock["polish"] = time.perf_counter()
-    iv = intervals(sol, x, jac, profile)
+    iv = intervals(sol, x, jac, profile, moved=hook)
     if iv["restarts"]:
         notes.append(f"the profile intervals found a lower cost than the local fit's and "
                      f"started again from it ({iv['restarts']} time(s)): the cost has steps "
                      "(a predicted jump crossing a measured step) that the local fit does not "
                      "see")
-        if corr is not None:  # anchored at the restarted fit, the intervals once more
-            x, _ = _anchor_rounds(sol, model, corr, rig, iv["x"], sol.jacobian(iv["x"]),
-                                  max_rounds, notes)
-            n = iv["restarts"]
-            iv = intervals(sol, x, sol.jacobian(x), profile, restarts=0)
-            iv["restarts"] = n
     notes.extend(at_estimate_notes(iv, names))
     x = iv["x"]
     clock["intervals"] = time.perf_counter()

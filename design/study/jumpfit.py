@@ -334,18 +334,18 @@ def _assemble(rig, data, obj, sol, x, jac, sols, bx, nominal, names, lab, profil
               seconds) -> JumpFit:
     from scipy.stats import chi2 as chi2_dist
 
-    iv = intervals(sol, x, jac, profile, s2=1.0)
+    def moved(y):  # the match of measured to model jumps where the fit now is
+        again = match_jumps(data.jumps, obj.candidates(y))
+        if again == obj.match:
+            return y
+        notes.append("the match of measured to model jumps changed at a restarted fit; refitted")
+        obj.match = again
+        return sol.local(y)[0]
+
+    iv = intervals(sol, x, jac, profile, s2=1.0, moved=moved)
     if iv["restarts"]:
         notes.append(f"the profile intervals found a lower χ² than the local fit's and started "
                      f"again from it ({iv['restarts']} time(s))")
-        again = match_jumps(data.jumps, obj.candidates(iv["x"]))
-        if again != obj.match:
-            notes.append("the match of measured to model jumps changed there; refitted")
-            obj.match = again
-            x1 = sol.local(iv["x"])[0]
-            n = iv["restarts"]
-            iv = intervals(sol, x1, sol.jacobian(x1), profile, s2=1.0, restarts=0)
-            iv["restarts"] = n
         # the stuck fit (solutions[0]) is not a local minimum of its own
         sols = merge_solutions([(iv["x"], sol.cost(iv["x"]))] + list(sols[1:]), sol.lb, sol.ub)
     notes.extend(at_estimate_notes(iv, names))

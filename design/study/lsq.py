@@ -553,7 +553,7 @@ def at_estimate_notes(iv: dict, names: Sequence[str]) -> list[str]:
 
 
 def intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None = None,
-              restarts: int = RESTARTS) -> dict:
+              restarts: int = RESTARTS, moved=None) -> dict:
     """Jacobian covariance, correlation and (optionally) profile-likelihood ends, in x.
 
     ``s2``: the residuals' known variance (then the normal quantile, Δχ² = 3.84); default
@@ -561,15 +561,21 @@ def intervals(sol: Solver, x_hat, jac, profile: bool, s2: float | None = None,
 
     A profile that finds a cost below x̂'s (by BETTER in Δχ²) shows that x̂ was not the
     minimum: the fit is refitted and polished from there and everything computed again, up
-    to ``restarts`` times. ``out["x"]`` is the final x̂ (the caller's, if no restart) and
-    ``out["restarts"]`` their number."""
+    to ``restarts`` times. ``moved(x) -> x``, if given, is called with the refitted point
+    before the intervals start again: the caller's state that depends on where the fit is
+    (the anchor of the harmonic corrections, a jump fit's match of jumps) is brought there,
+    and the fit it returns is used. ``out["x"]`` is the final x̂ (the caller's, if no
+    restart) and ``out["restarts"]`` their number."""
     if profile and restarts > 0:
         try:
             return _intervals(sol, x_hat, jac, profile, s2, lower=True)
         except _Lower as low:
             x = sol.local(low.x)[0]
             x, jac, _ = sol.polish(x, sol.jacobian(x), s2)
-            out = intervals(sol, x, jac, profile, s2, restarts - 1)
+            if moved is not None:
+                x = moved(x)
+                jac = sol.jacobian(x)
+            out = intervals(sol, x, jac, profile, s2, restarts - 1, moved)
             out["restarts"] += 1
             return out
     return _intervals(sol, x_hat, jac, profile, s2, lower=False)
