@@ -119,16 +119,18 @@ class ThreeWalled(WalledValley):
 def test_with_three_parameters_a_refit_held_at_a_step_is_continued_one_at_a_time():
     """With two others refitted, one held at the step's edge stopped the other: a's lower
     end came out at 0.902 and b's upper at 1.027 (against 0.804 and 1.146). One-component
-    refits, then a joint one, free it. Left: c's lower end (0.608 against 0.562), where a and
-    b must move together along the step, which neither refit does."""
+    refits, then a joint one, free it. c's lower end, where a and b must move together along
+    the step, came out at 0.608 against 0.562 until the refits could start from the
+    others' linear prediction x̂_j + (C_ji / C_ii) d, which moves them together (0.5628)."""
     sol = Solver(ThreeWalled(), lb=[0.0] * 3, ub=[2.0] * 3, f_scale=1.0, loss="linear")
     jac = np.array([[10.0, 0, 0], [10, -10, 0], [0, 0, 0], [-5, 0, 5]])
-    (alo, ahi), (_, bhi), (_, chi) = intervals(sol, np.array([1.0, 0.95, 1.0]), jac,
-                                               profile=True, s2=1.0)["profile"]
+    (alo, ahi), (_, bhi), (clo, chi) = intervals(sol, np.array([1.0, 0.95, 1.0]), jac,
+                                                 profile=True, s2=1.0)["profile"]
     h = 0.1 * math.sqrt(T95)
     assert alo == pytest.approx(1 - h, abs=0.03 * h) and ahi == pytest.approx(1 + h, abs=0.03 * h)
     assert bhi == pytest.approx(0.95 + h, abs=0.03 * h)
     assert chi == pytest.approx(1.438, abs=0.03 * 0.438)
+    assert clo == pytest.approx(0.562, abs=0.03 * 0.438)
 
 
 class MovingSlot:
