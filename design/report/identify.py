@@ -92,8 +92,9 @@ def plot_comparison(cmp, title: str | None = None):
     verdict = ("inner detached curve observed, "
                f"{cmp.isola_observed_hz[0]:.1f}-{cmp.isola_observed_hz[1]:.1f} Hz"
                if cmp.isola_observed else "inner detached curve not observed")
+    # the boxes of text above the points (zorder 6), which made their digits unreadable
     ax.text(0.99, 0.98, verdict, transform=ax.transAxes, ha="right", va="top", fontsize=8,
-            bbox={"fc": "white", "ec": "0.7"})
+            bbox={"fc": "white", "ec": "0.7"}, zorder=8)
     ax.set_xlim(lo, hi)
     ax.legend(fontsize=6.5, loc="upper left", framealpha=0.9)
     return fig
@@ -151,7 +152,9 @@ def plot_sweep_fit(fit, title: str | None = None):
     ax.legend(fontsize=6.5, loc="upper left", framealpha=0.9)
     txt = "\n".join(_value_text(n, p.value, p.determined) for n, p in fit.params.items())
     ax.text(0.99, 0.98, txt, transform=ax.transAxes, ha="right", va="top", fontsize=7,
-            bbox={"fc": "white", "ec": "0.7"})
+            bbox={"fc": "white", "ec": "0.7"}, zorder=8)
+    # room above the data for that box (it stood over the resonance peak's points)
+    ax.set_ylim(top=max(ax.get_ylim()[1], 1.2 * float(np.nanmax(pts.acc))))
     s = 100 * fit.residual_rms if fit.residual_rms == fit.residual_rms else float("nan")
     axr.axhline(0, color="k", lw=0.6)
     axr.set_ylabel("residual (%)")
@@ -189,7 +192,7 @@ def plot_jump_fit(jf, title: str | None = None):
     ax.text(0.99, 0.02, txt + "\nred: measured (±2 sd), green dashed: fitted model"
             "\n(top: sweep: measured / model Hz)",
             transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
-            bbox={"fc": "white", "ec": "0.7"})
+            bbox={"fc": "white", "ec": "0.7"}, zorder=8)
     return fig
 
 
