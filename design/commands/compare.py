@@ -64,8 +64,10 @@ def _print(res, rig) -> None:
                f"{j.get('from_branch', '?')} -> {j.get('to_branch', '?')})")
     for j in res.jumps_predicted:
         f = "" if j.get("f_model_hz") is None else f" (boundary {j['f_model_hz']:.2f} Hz, {j['kind']})"
+        early = (" (the step left the branch before its end, as the data show: coarse steps "
+                 "near an end can)" if j.get("early") else "")
         c.echo(f"  predicted jump, sweep {j['sweep']}: {j['direction']} at {j['f_before_hz']:g} -> "
-               f"{j['f_hz']:g} Hz{f}, {j['from_branch']} -> {j['to_branch']}")
+               f"{j['f_hz']:g} Hz{f}, {j['from_branch']} -> {j['to_branch']}{early}")
     ic = res.inner
     if ic is not None and ic.stable_hz is not None:
         c.echo(f"  predicted lower branch of the inner detached curve: {ic.stable_hz[0]:.2f} - "

@@ -239,8 +239,10 @@ def _run_sweeps(args, rig):
                f"{jm['f_hz']:g} Hz")
     for jf in fit.jumps_fitted:
         f = "" if jf.get("f_model_hz") is None else f", boundary {jf['f_model_hz']:.2f} Hz ({jf['kind']})"
+        early = (": the step left the branch before its end, as coarse steps near an end can"
+                 if jf.get("early") else "")
         c.echo(f"  fitted rig's jump, sweep {jf['sweep']}: {jf['direction']} at "
-               f"{jf['f_before_hz']:g} -> {jf['f_hz']:g} Hz{f}")
+               f"{jf['f_before_hz']:g} -> {jf['f_hz']:g} Hz{f}{early}")
     c.echo("  inner detached curve observed: " + (
         f"yes, {fit.isola_observed_hz[0]:g} - {fit.isola_observed_hz[1]:g} Hz" if fit.isola_observed
         else "no"))

@@ -116,6 +116,7 @@ def predicted_sweeps(rig: Rig, sweeps, *, law: str = "exact", harmonics: int = 7
     data = MeasuredData(out)
     corr = Corrections(law, harmonics) if harmonics > 1 else None
     model = StepModel(rig, data, labels=f"mhb:{law}", corrections=corr)
+    model.early = False  # the amplitudes are placeholders: the branch ends where the model says
     if corr is not None:
         corr.anchor(rig, model, {})
     pred = model.predict({})

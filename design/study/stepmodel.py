@@ -23,6 +23,19 @@ it is vectorised for a fit (many evaluations of one set of frequencies):
   the response drops: docs/verification.md §2); there the prediction is the unstable
   orbit's amplitude when the measured one is nearer to it than to the branch the jump
   lands on, and the jump is taken at the first step that is not;
+* **early departures**: the mirror image. Near the end of a stable branch its basin of
+  attraction shrinks (to nothing at a fold or a subcritical Neimark–Sacker point), and the
+  transient of a coarse frequency step can leave it before the branch ends: on the Table 3
+  rig built with Δ = 0.32 mm, c₁ = 0.012 N s/m the detached curve's lower branch is stable
+  to 29.55 Hz, and a time integration stays on it from 29.4 to 29.5 Hz but leaves it from
+  29.0 to 29.5 Hz (and from 29.3, 29.2 and 29.0 to 29.4-29.5 Hz; it stays from 28.5 to 29.0
+  Hz). Every departure seen there came at a step that ended less than one step before the
+  branch's end. So a step ending within one step (the step just taken) of the end of the
+  branch it is on may have left it already: there the prediction is the branch the jump
+  would land on when the measured amplitude is nearer to it (the jump is then marked
+  ``early``), else the branch. Without this a fit explains an early jump by moving the
+  boundary, which biased c₁ by -30 % with a 95 % interval that missed the truth on 0.5 Hz
+  steps;
 * **stability labels**: from the inner-curve object (:class:`~design.physics.response.InnerCurve`)
   of the sweep's parameters, which a :class:`Labels` source supplies: the detached
   curve's lower branch is stable on ``InnerCurve.stable``; the main curve's upper branch
@@ -772,6 +785,9 @@ class StepModel:
         self.labels.window_hz = (max(float(self.points.f_hz.min()) - 2.0, 0.1),
                                  float(self.points.f_hz.max()) + 2.0)
         self.corrections = corrections
+        # the measured amplitude decides a step that may have left its branch early (module
+        # docstring); off for data without amplitudes (predicted_sweeps)
+        self.early = True
         self.base = model_inputs(rig)
         pts = self.points
         nsw = len(pts.labels)
@@ -895,7 +911,8 @@ class StepModel:
         jumps, starts = [], []
         for s in range(len(pts.labels)):
             idx = pts.of(s)
-            st = _walk_sweep(idx, pts, A, R, slots, stable, groups[s], acc, slot, jumps, s)
+            st = _walk_sweep(idx, pts, A, R, slots, stable, groups[s], acc, slot, jumps, s,
+                             self.early)
             starts.append(st)
         return Prediction(acc=acc, slot=slot, jumps=jumps, groups=groups, start=starts, A=A,
                           slots=slots, stable=stable)
@@ -935,7 +952,8 @@ def _slots_and_labels(Om, R, g: Group, P, slots, stable, k) -> None:
         stable[k[sel], 0] = lab == "stable"
 
 
-def _walk_sweep(idx, pts: Points, A, R, slots, stable, g: Group, acc, slot, jumps, s) -> str:
+def _walk_sweep(idx, pts: Points, A, R, slots, stable, g: Group, acc, slot, jumps, s,
+                early: bool = True) -> str:
     """The stepped sine through the points ``idx`` of one sweep: start on the stable slot
     that fits the first points best, then continue / jump (module docstring)."""
     k0 = idx[0]
@@ -958,7 +976,7 @@ def _walk_sweep(idx, pts: Points, A, R, slots, stable, g: Group, acc, slot, jump
         if best is None or cost < best[0]:
             best = (cost, slots[k0][j])
     name = best[1]
-    a, sl, jj = _walk(idx, pts, A, R, slots, stable, g, name)
+    a, sl, jj = _walk(idx, pts, A, R, slots, stable, g, name, early)
     acc[idx] = a
     slot[idx] = sl
     for j in jj:
@@ -1003,8 +1021,60 @@ def _continue(prev_slots, prev_A, cur, slots_k, A_k) -> int | None:
     return _root_of(slots_k, MAIN)
 
 
-def _walk(idx, pts: Points, A, R, slots, stable, g: Group, start: str):
-    """(acc, slot, jumps) of one sweep started on slot ``start`` at its first point."""
+def _branch_end_within(i, idx, pts: Points, A, slots, stable, g: Group, cur: str, j: int):
+    """(True, ended) when the branch ``cur`` (root ``j`` at point idx[i], stable there) ends
+    or loses stability less than the step just taken ahead of point idx[i]: the next point
+    of the sweep, no farther than that step, is off it (``ended``: the root is gone, a
+    fold), or the model's boundary of the detached curve's lower branch or the main curve's
+    loss of stability lies within it. (False, False) otherwise."""
+    f = pts.f_hz
+    k = idx[i]
+    s_in = float(f[k] - f[idx[i - 1]])
+    if s_in == 0.0:
+        return False, False
+    reach = abs(s_in) * (1 + 1e-9)
+    if i + 1 < idx.size:
+        kn = idx[i + 1]
+        s_next = float(f[kn] - f[k])
+        if s_next * s_in > 0 and abs(s_next) <= reach:
+            jn = _continue(slots[k], A[k], cur, slots[kn], A[kn])
+            if jn is None or not stable[kn, jn]:
+                return True, jn is None
+    fs, ic, ahead = g.scale.f_s_hz, g.inner, []
+    if cur == DETACHED_LOWER and ic is not None and ic.stable is not None:
+        ahead = [ic.stable[1] * fs] if s_in > 0 else [ic.stable[0] * fs]
+    elif cur in (MAIN, MAIN_HIGH) and g.main_unstable is not None:
+        lo, hi = g.main_unstable
+        ahead = [lo * fs] if s_in > 0 else ([hi * fs] if math.isfinite(hi) else [])
+    for fb in ahead:
+        d = (fb - float(f[k])) * math.copysign(1.0, s_in)
+        if 0.0 < d < reach:
+            return True, False
+    return False, False
+
+
+def _early_landing(i, idx, pts: Points, A, slots, stable, g: Group, cur: str, j: int):
+    """(root, ended) of the branch the step to point idx[i] landed on when it left branch
+    ``cur`` early (module docstring): the stable solution a jump from it would land on,
+    when the measured amplitude is nearer to that one; None otherwise."""
+    k = idx[i]
+    others = [m for m in range(3) if m != j and slots[k][m] is not None and stable[k, m]
+              and np.isfinite(A[k, m])]
+    if not others:
+        return None
+    near, ended = _branch_end_within(i, idx, pts, A, slots, stable, g, cur, j)
+    if not near:
+        return None
+    m = min(others, key=lambda m: abs(math.log(A[k, m] / A[k, j])))
+    la = math.log(pts.acc[k])
+    if abs(math.log(A[k, m]) - la) < abs(math.log(A[k, j]) - la):
+        return m, ended
+    return None
+
+
+def _walk(idx, pts: Points, A, R, slots, stable, g: Group, start: str, early: bool = True):
+    """(acc, slot, jumps) of one sweep started on slot ``start`` at its first point;
+    ``early``: a step may leave a branch within a step of its end (module docstring)."""
     n = idx.size
     a = np.full(n, np.nan)
     sl = np.full(n, "quasi_periodic", dtype=object)
@@ -1016,8 +1086,19 @@ def _walk(idx, pts: Points, A, R, slots, stable, g: Group, start: str):
         sk = slots[k]
         j = _root_of(sk, cur) if prev is None else _continue(slots[prev], A[prev], cur, sk, A[k])
         if j is not None and stable[k, j]:
-            a[i], sl[i] = A[k, j], sk[j]
-            cur, cur_acc, prev = sk[j], A[k, j], k
+            land = (_early_landing(i, idx, pts, A, slots, stable, g, sk[j], j)
+                    if early and i > 0 else None)
+            if land is None:
+                a[i], sl[i] = A[k, j], sk[j]
+                cur, cur_acc, prev = sk[j], A[k, j], k
+                continue
+            m, ended = land
+            kind, f_model = _jump_kind(sk[j], ended, f[idx[i - 1]], f[k], g, float(R[k, j]))
+            jumps.append(_jump_record(f[idx[i - 1]], f[k], sk[j], sk[m],
+                                      A[k, j] if cur_acc is None else cur_acc, A[k, m],
+                                      kind, f_model, early=True))
+            a[i], sl[i] = A[k, m], sk[m]
+            cur, cur_acc, prev = sk[m], A[k, m], k
             continue
         # the branch ends (fold) or is not stable here: jump to the nearest stable solution
         ok = [m for m in range(3) if sk[m] is not None and stable[k, m]]
@@ -1040,15 +1121,23 @@ def _walk(idx, pts: Points, A, R, slots, stable, g: Group, start: str):
             jp = _root_of(slots[prev], cur)
             kind, f_model = _jump_kind(cur, j is None, f[idx[i - 1]], f[k], g,
                                        None if jp is None else float(R[prev, jp]))
-            jumps.append({"f_before_hz": float(f[idx[i - 1]]), "f_hz": float(f[k]),
-                          "from_branch": BRANCH_OF[cur], "to_branch": BRANCH_OF[sk[m]],
-                          "acc_before": float(cur_acc), "acc_after": float(A[k, m]),
-                          "direction": "up" if A[k, m] > cur_acc else "down",
-                          "sweep_direction": "up" if f[k] > f[idx[i - 1]] else "down",
-                          "kind": kind, "f_model_hz": f_model})
+            jumps.append(_jump_record(f[idx[i - 1]], f[k], cur, sk[m], cur_acc, A[k, m],
+                                      kind, f_model))
         a[i], sl[i] = A[k, m], sk[m]
         cur, cur_acc, prev = sk[m], A[k, m], k
     return a, sl, jumps
+
+
+def _jump_record(f_before, f_now, cur: str, to: str, acc_before, acc_after, kind: str,
+                 f_model, early: bool = False) -> dict:
+    """A predicted jump of a sweep; ``early``: the step left its branch before the branch's
+    end (module docstring), the end (``f_model_hz``) lying ahead within one step."""
+    return {"f_before_hz": float(f_before), "f_hz": float(f_now),
+            "from_branch": BRANCH_OF[cur], "to_branch": BRANCH_OF[to],
+            "acc_before": float(acc_before), "acc_after": float(acc_after),
+            "direction": "up" if acc_after > acc_before else "down",
+            "sweep_direction": "up" if f_now > f_before else "down",
+            "kind": kind, "f_model_hz": f_model, "early": bool(early)}
 
 
 def _jump_kind(cur: str, ended: bool, f_prev: float, f_now: float, g: Group, r_prev=None):
