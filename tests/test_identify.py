@@ -149,6 +149,7 @@ def test_compare_puts_points_on_their_branches_and_sees_the_isola(truth, clean):
     assert all(p["branch"] == "detached" for p in b if 24.5 <= p["f_hz"] <= 29.4)
     assert all(p["branch"] == "main" for p in js["points"] if p["sweep"] == "a" and p["f_hz"] < 30)
     assert js["isola_observed"] is True
+    assert all(r["on_prediction"] for r in js["isola_runs"])
     lo, hi = js["isola_observed_hz"]
     assert 23.4 <= lo <= 24.2 and 29.2 <= hi <= 29.6  # the truth's stable lower branch 23.5-29.6
     assert {j["sweep"] for j in js["jumps_measured"]} == {"a", "b", "c"}
@@ -198,6 +199,22 @@ def test_a_settled_step_just_past_the_loss_of_stability_is_on_its_orbit(truth, c
     # after the drop to the lower branch, the upper orbit's amplitude is no delay: a jump back
     _, rows = rows_with({i + 1: 1.0})
     assert rows[i + 1]["branch"] == "none" and not rows[i + 1]["past_stability_loss"]
+
+
+def test_compare_with_a_rig_slightly_off_observes_the_isola_and_says_it_is_off(clean):
+    """The data show the isola whether the file predicts its amplitude or not: against the
+    file's Δ = 0.30 mm the lower-branch points of the 0.32 mm rig are 15-37 % from the
+    file's branch (beyond the 5 % tolerance), observed but not on the prediction."""
+    res = compare(paper_rig("table3"), clean)
+    assert res.isola_observed
+    assert not any(p["branch"] == "detached" for p in res.points)
+    assert {r["sweep"] for r in res.isola_runs} == {"b", "c"}
+    for r in res.isola_runs:
+        assert not r["on_prediction"] and res.tolerance < r["max_rel_error"] < 1.0
+    b = [p for p in res.points if p["sweep"] == "b" and 24.5 <= p["f_hz"] <= 29.4]
+    assert all(p["nearest_branch"] == "detached" for p in b)
+    lo, hi = res.isola_observed_hz
+    assert lo <= 24.5 and 29.0 <= hi < 29.6
 
 
 def test_compare_with_a_rig_far_off_sees_no_isola_and_says_why(clean):

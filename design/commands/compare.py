@@ -17,10 +17,11 @@ listed beside the predicted ones: the stepped sine on the rig's branches, each s
 on the branch its first points sit on, stability by the monodromy of the multi-harmonic
 orbit (Neimark-Sacker points; folds from the harmonic balance), amplitudes with the
 multi-harmonic correction (--law). The verdict: the inner detached curve was
-observed where a sweep has 3 or more settled consecutive points on its lower branch with the
-main curve at least 1.25x above.
+observed where a sweep has 3 or more settled consecutive points nearest to its lower branch
+(within a factor 2, inside the tolerance or not: a built rig off its file still shows it)
+with the main curve at least 1.25x above.
 
-Units: Hz, m/s². JSON keys: points (sweep, f_hz, acc, branch, rel_error, nearest_acc,
+Units: Hz, m/s². JSON keys: points (sweep, f_hz, acc, branch, nearest_branch, rel_error, nearest_acc,
 predicted_branch, predicted_acc, main_acc, settled, past_stability_loss, line), jumps_measured, jumps_predicted,
 isola_observed, isola_observed_hz, isola_runs, tolerance, noise, predicted_inner_curve.
 
@@ -64,8 +65,8 @@ def _print(res, rig) -> None:
                f"{j.get('from_branch', '?')} -> {j.get('to_branch', '?')})")
     for j in res.jumps_predicted:
         f = "" if j.get("f_model_hz") is None else f" (boundary {j['f_model_hz']:.2f} Hz, {j['kind']})"
-        early = (" (the step left the branch before its end, as the data show: coarse steps "
-                 "near an end can)" if j.get("early") else "")
+        early = (" (early: the step ends within a step of the branch's end and the measured "
+                 "point is already on the landing branch)" if j.get("early") else "")
         c.echo(f"  predicted jump, sweep {j['sweep']}: {j['direction']} at {j['f_before_hz']:g} -> "
                f"{j['f_hz']:g} Hz{f}, {j['from_branch']} -> {j['to_branch']}{early}")
     ic = res.inner
@@ -79,6 +80,12 @@ def _print(res, rig) -> None:
                          for r in res.isola_runs)
         c.echo(f"verdict: the inner detached curve was observed, {res.isola_observed_hz[0]:g} - "
                f"{res.isola_observed_hz[1]:g} Hz ({runs})")
+        off = [r for r in res.isola_runs if not r["on_prediction"]]
+        if off:
+            worst = max(r["max_rel_error"] for r in off)
+            c.echo(f"  but its points lie up to {100 * worst:.0f} % from the rig file's lower branch, "
+                   f"beyond the tolerance {100 * res.tolerance:.0f} %: the built rig differs from "
+                   "the file (isola-rig fit finds its parameters)")
     else:
         low = [p for p in pts if p["branch"] == "none" and p["main_acc"]
                and p["main_acc"] >= 1.25 * p["acc"]]

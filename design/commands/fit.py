@@ -239,8 +239,8 @@ def _run_sweeps(args, rig):
                f"{jm['f_hz']:g} Hz")
     for jf in fit.jumps_fitted:
         f = "" if jf.get("f_model_hz") is None else f", boundary {jf['f_model_hz']:.2f} Hz ({jf['kind']})"
-        early = (": the step left the branch before its end, as coarse steps near an end can"
-                 if jf.get("early") else "")
+        early = (" (early: the step ends within a step of the branch's end and the measured "
+                 "point is already on the landing branch)" if jf.get("early") else "")
         c.echo(f"  fitted rig's jump, sweep {jf['sweep']}: {jf['direction']} at "
                f"{jf['f_before_hz']:g} -> {jf['f_hz']:g} Hz{f}{early}")
     c.echo("  inner detached curve observed: " + (

@@ -92,6 +92,9 @@ def plot_comparison(cmp, title: str | None = None):
     verdict = ("inner detached curve observed, "
                f"{cmp.isola_observed_hz[0]:.1f}-{cmp.isola_observed_hz[1]:.1f} Hz"
                if cmp.isola_observed else "inner detached curve not observed")
+    off = [r["max_rel_error"] for r in cmp.isola_runs if not r["on_prediction"]]
+    if off:  # observed, but the file's lower branch is not where the points are
+        verdict += f"\nits points up to {100 * max(off):.0f} % off the file's lower branch"
     # the boxes of text above the points (zorder 6), which made their digits unreadable
     ax.text(0.99, 0.98, verdict, transform=ax.transAxes, ha="right", va="top", fontsize=8,
             bbox={"fc": "white", "ec": "0.7"}, zorder=8)

@@ -59,6 +59,11 @@ NOISE_FLOOR = 1e-3  # smallest noise scale of ln a used by the robust loss
 TOL_FLOOR = 0.05  # compare: smallest tolerance on a point's relative error (HB truncation ≤ 2.5 %)
 MIN_ISOLA_STEPS = 3  # compare: consecutive points on the lower branch that make an observation
 MAIN_SEPARATION = 1.25  # ... with the main curve at least this factor above
+# ... each within this factor of the predicted lower branch and nearer to it than to any
+# other stable solution, inside the tolerance or not: an observation is a fact of the data,
+# the tolerance says whether the rig file predicts it (the benchmark's as-built rig, Δ 0.32
+# mm, sits 13-32 % above the file's lower branch, Δ 0.30 mm; a file with 0.20 mm, 3 times)
+OBSERVE_FACTOR = 2.0
 SCREEN_POINTS = 16  # screen of the box (plus the nominal point), per parameter count 2
 STARTS = 3  # local fits started from the best screened points
 UNDETERMINED = 0.25  # an interval wider than ±25 % (or open): "not determined" by the data
@@ -207,10 +212,12 @@ def assign_points(pts, pred, tol: float) -> list[dict]:
         cands = [(pred.slots[k][j], float(pred.A[k, j])) for j in range(3)
                  if pred.slots[k][j] is not None and pred.stable[k, j]
                  and np.isfinite(pred.A[k, j]) and pred.A[k, j] > 0]
-        slot = None
+        slot, near = None, "none"
         if cands:
             slot, a = min(cands, key=lambda t: abs(math.log(t[1] / pts.acc[k])))
             rel = pts.acc[k] / a - 1.0
+            if abs(math.log(pts.acc[k] / a)) <= math.log(OBSERVE_FACTOR):
+                near = BRANCH_OF[slot]
             if abs(rel) > tol:
                 slot = None
         else:
@@ -220,13 +227,14 @@ def assign_points(pts, pred, tol: float) -> list[dict]:
         if past is not None:  # still on the orbit just past its loss of stability
             slot, a = past
             rel = pts.acc[k] / a - 1.0
+            near = BRANCH_OF[slot]
         elif slot is not None:
             last[sw] = (slot, float(pts.f_hz[k]))
         branch = "none" if slot is None else BRANCH_OF[slot]
         main_acc = max([x for bb, x in pred.solutions(k) if bb == "main"], default=None)
         ok = np.isfinite(pred.acc[k]) and pred.slot[k] != "quasi_periodic"
         rows.append({"sweep": pts.labels[pts.sweep[k]], "f_hz": float(pts.f_hz[k]),
-                     "acc": float(pts.acc[k]), "branch": branch,
+                     "acc": float(pts.acc[k]), "branch": branch, "nearest_branch": near,
                      "rel_error": None if rel is None else float(rel),
                      "nearest_acc": None if a is None else float(a),
                      "predicted_branch": pred.branch[k] if ok else "none",
@@ -270,16 +278,18 @@ def _past_stability_loss(pts, pred, k: int, tol: float, last):
 
 
 def isola_runs(rows: list[dict], pts) -> list[dict]:
-    """Runs of ≥ MIN_ISOLA_STEPS consecutive settled points of one sweep on the detached
-    curve's lower branch (its stable part: a point still near the orbit past its loss of
-    stability does not extend a run) with the main curve ≥ MAIN_SEPARATION above: an
-    observation."""
+    """Runs of ≥ MIN_ISOLA_STEPS consecutive settled points of one sweep nearest to the
+    detached curve's lower branch (its stable part, within OBSERVE_FACTOR; a point still
+    near the orbit past its loss of stability does not extend a run) with the main curve ≥
+    MAIN_SEPARATION above: an observation. Each run says how far its points are from the
+    prediction (``max_rel_error``) and whether all are within the tolerance
+    (``on_prediction``: they are on the branch, ``branch`` = "detached")."""
     out = []
     for s, lab in enumerate(pts.labels):
         idx = pts.of(s)
         run: list[int] = []
         for k in list(idx) + [None]:
-            ok = (k is not None and rows[k]["branch"] == "detached" and rows[k]["settled"]
+            ok = (k is not None and rows[k]["nearest_branch"] == "detached" and rows[k]["settled"]
                   and not rows[k]["past_stability_loss"]) and (
                 rows[k]["main_acc"] is None or rows[k]["main_acc"] >= MAIN_SEPARATION * rows[k]["acc"])
             if ok:
@@ -287,7 +297,9 @@ def isola_runs(rows: list[dict], pts) -> list[dict]:
                 continue
             if len(run) >= MIN_ISOLA_STEPS:
                 f = [rows[j]["f_hz"] for j in run]
-                out.append({"sweep": lab, "from_hz": min(f), "to_hz": max(f), "points": len(run)})
+                out.append({"sweep": lab, "from_hz": min(f), "to_hz": max(f), "points": len(run),
+                            "max_rel_error": max(abs(rows[j]["rel_error"]) for j in run),
+                            "on_prediction": all(rows[j]["branch"] == "detached" for j in run)})
             run = []
     return out
 
