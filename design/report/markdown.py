@@ -142,6 +142,10 @@ def bench_lines(p: dict) -> list[str]:
     if ms:
         out.append(f"  - control ({bt['control']}): the main curve jumps down at "
                    f"{ms['jump_hz']:.1f} Hz ({kind_words(ms['end'])}).")
+    if bt["tests"]:
+        out.append(f"  Keep the steps at {bt['step_hz']:.1f} Hz or finer near the jumps: near its end the "
+                   "lower branch's basin shrinks and a coarser step can leave it early (on the "
+                   "Table 3 rig a 2 Hz step left it 0.8 Hz before its end; docs/identify.md §1).")
     return out + room_lines(p)
 
 
