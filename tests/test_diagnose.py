@@ -27,8 +27,9 @@ def test_a_rig_well_inside_is_ok_and_gets_no_changes(cat):
     assert dg.verdict == "ok" and not dg.options and dg.proposal is None
     assert dg.delta_margins[1] >= cat.tolerances.stretch
     assert math.isinf(dg.delta_margins[0])  # a slacker line keeps the isola (to Δ -> 0)
-    assert ("margin to the lower end of its interval none: the isola persists to the end of "
-            "the scan; to the upper end") in dg.summary
+    # an open end is said as such, not as a margin of "none" (read as no margin at all)
+    assert ("no lower end (the isola persists to the end of the scan); margin to the upper end "
+            "of its interval") in dg.summary
 
 
 @pytest.mark.slow

@@ -322,14 +322,14 @@ def _summary(verdict, fitted, iv, dm, tol, causes, proposal) -> str:
     n = _pretension(fitted)
     _, disp, sc = unit(n)
     v = model_inputs(fitted)[n]
-    def m(x):
-        return ("none: the isola persists to the end of the scan" if not math.isfinite(x)
-                else f"{x * sc:.3g} {disp}")
+    def m(x, end):
+        # an open end is no end: "margin none" read as no margin at all
+        return (f"no {end} end (the isola persists to the end of the scan)" if not math.isfinite(x)
+                else f"margin to the {end} end of its interval {x * sc:.3g} {disp}")
 
     if verdict == "ok":
         s = (f"the as-built rig keeps the isola: {short_name(fitted, n)} = {v * sc:.4g} {disp}; "
-             f"margin to the lower end of its interval {m(dm[0])}; to the upper end {m(dm[1])} "
-             f"(tolerance {tol * sc:.3g} {disp})")
+             f"{m(dm[0], 'lower')}; {m(dm[1], 'upper')} (tolerance {tol * sc:.3g} {disp})")
     elif verdict == "tight":
         s = (f"the as-built rig has the isola but a margin of only {min(dm) * sc:.3g} {disp} "
              f"(below the tolerance of {tol * sc:.3g} {disp})")
