@@ -267,6 +267,55 @@ def test_fit_shaker_writes_a_shaker_file_propose_reads(tmp_path, capsys):
     assert not any(p.exists() for p in (out2, js2, png2))
 
 
+@pytest.fixture(scope="module")
+def per_sweep_csvs(sweeps_csv, tmp_path_factory):
+    """The same sweeps as ``sweeps_csv``, a file per sweep (as three `sweep --csv` runs)."""
+    from design.study.measured import read_sweeps
+
+    folder = tmp_path_factory.mktemp("per_sweep")
+    out = []
+    for sw in read_sweeps(sweeps_csv).sweeps:
+        path = folder / f"{sw.label}.csv"
+        write_sweeps(path, [sw], {"note": f"sweep {sw.label}"})
+        out.append(path)
+    return out
+
+
+def test_compare_reads_a_file_per_sweep_as_one_file(sweeps_csv, per_sweep_csvs, tmp_path, capsys):
+    one, three = tmp_path / "one.json", tmp_path / "three.json"
+    assert _run(["compare", TABLE3, sweeps_csv, "--json", one], capsys)[0] == 0
+    rc, out, err = _run(["compare", TABLE3, *per_sweep_csvs, "--json", three], capsys)
+    assert rc == 0, err
+    a, b = json.loads(one.read_text()), json.loads(three.read_text())
+    # the same points, branches and verdict; the line numbers are each file's own
+    drop = lambda pts: [{k: v for k, v in p.items() if k != "line"} for p in pts]  # noqa: E731
+    assert drop(a["points"]) == drop(b["points"])
+    assert [p["line"] for p in b["points"] if p["sweep"] == "b"][0] == 3  # header, then data
+    assert a["isola_observed_hz"] == b["isola_observed_hz"] and a["jumps_measured"] == b["jumps_measured"]
+    inp = b["provenance"]["inputs"]
+    assert inp["data"] == [str(p) for p in per_sweep_csvs]
+    assert inp["data_sha256"] == [hashlib.sha256(p.read_bytes()).hexdigest() for p in per_sweep_csvs]
+
+
+def test_fit_reads_a_file_per_sweep_as_one_file(sweeps_csv, per_sweep_csvs, tmp_path, capsys):
+    vals = []
+    for data in ([sweeps_csv], per_sweep_csvs):
+        js = tmp_path / f"f{len(data)}.json"
+        rc, _, err = _run(["fit", TABLE3, *data, "--params", "stretch", "--json", js], capsys)
+        assert rc == 0, err
+        vals.append(json.loads(js.read_text())["params"]["attachment.stretch"])
+    assert vals[0]["value"] == vals[1]["value"] and vals[0]["ci"] == vals[1]["ci"]
+
+
+def test_a_sweep_label_in_two_files_is_one_line_exit_2(per_sweep_csvs, tmp_path, capsys):
+    js = tmp_path / "x.json"
+    for cmd in ("compare", "fit"):
+        rc, _, err = _run([cmd, TABLE3, per_sweep_csvs[0], per_sweep_csvs[0], "--json", js], capsys)
+        assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err
+        assert "sweep = 'a': is in both" in err and "give each sweep its own label" in err
+        assert not js.exists()
+
+
 def test_data_from_sweep_csv_is_read_by_compare(tmp_path, capsys):
     """`sweep --csv` (lumped model, a few steps) writes what compare reads."""
     csv = tmp_path / "s.csv"

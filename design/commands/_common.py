@@ -106,8 +106,9 @@ def check_outputs(args, *names: str) -> None:
     inputs = {}
     for flag in INPUT_FLAGS:
         v = getattr(args, flag, None)
-        if isinstance(v, (str, Path)) and Path(v).is_file():
-            inputs[Path(v).resolve()] = POSITIONAL.get(flag, f"--{flag}")
+        for one in (v if isinstance(v, (list, tuple)) else [v]):  # DATA.csv may be several
+            if isinstance(one, (str, Path)) and Path(one).is_file():
+                inputs[Path(one).resolve()] = POSITIONAL.get(flag, f"--{flag}")
     seen = {}
     for name in names:
         flag = f"--{name.replace('_', '-')}"
@@ -174,9 +175,13 @@ def file_inputs(**paths) -> dict:
 
     out = {}
     for name, path in paths.items():
+        base = name[:-len("_file")] if name.endswith("_file") else name
+        if isinstance(path, (list, tuple)):  # several files (DATA.csv ...): lists, in order
+            out[name] = [str(p) for p in path]
+            out[f"{base}_sha256"] = [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in path]
+            continue
         out[name] = None if path is None else str(path)
         if path is not None:
-            base = name[:-len("_file")] if name.endswith("_file") else name
             out[f"{base}_sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     return out
 

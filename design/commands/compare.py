@@ -8,7 +8,7 @@ HELP = "measured stepped sines against the rig's predicted FRC: branches, jumps,
 DESCRIPTION = HELP + """
 
 DATA.csv is a measured-sweep file (docs/measured-data.md; `sweep --csv` writes the same
-format). Each point is put on the stable solution nearest in amplitude (the main curve or
+format), or several, e.g. one per sweep (each sweep's label in one file only). Each point is put on the stable solution nearest in amplitude (the main curve or
 the inner detached curve's lower branch), or on none when that one is further than the
 tolerance (--tol, relative; default max(5 %, 4 x the data's noise, estimated from the
 scatter of each sweep)); a point still on the orbit its sweep was following, up to 0.5 Hz
@@ -32,7 +32,9 @@ examples:
 
 def add_arguments(p):
     c.add_rig(p)
-    p.add_argument("data", metavar="DATA.csv", help="measured-sweep file (docs/measured-data.md)")
+    p.add_argument("data", metavar="DATA.csv", nargs="+",
+                   help="measured-sweep file(s) (docs/measured-data.md): one with all the sweeps, "
+                        "or one per sweep (each sweep's label once)")
     p.add_argument("--tol", type=float, metavar="REL",
                    help="largest relative error of a point on a branch (default max(0.05, 4 x noise))")
     p.add_argument("--law", choices=("exact", "cubic"), default="exact",
@@ -98,14 +100,15 @@ def run(args) -> int:
     from ..io import provenance, save_figure
     from ..rig import load_rig
     from ..study.identify import compare
-    from ..study.measured import read_sweeps
+    from ..study.measured import read_sweep_files
 
     c.check_outputs(args, "json", "plot")
     rig = load_rig(args.rig)
-    data = read_sweeps(args.data)
+    data = read_sweep_files(args.data)
     res = compare(rig, data, tol=args.tol, law=args.law, labels=args.labels)
     _print(res, rig)
-    inputs = c.rig_inputs(args.rig, rig) | c.file_inputs(data=args.data) | {
+    files = args.data if len(args.data) > 1 else args.data[0]  # one file: a path, as before
+    inputs = c.rig_inputs(args.rig, rig) | c.file_inputs(data=files) | {
         "tol": args.tol, "law": args.law, "labels": args.labels}
     c.emit_json(args, res.to_json(), inputs)
     if args.json:

@@ -12,7 +12,8 @@ HELP = "as-built parameters from measured stepped sines, jumps, a tap test or th
 DESCRIPTION = HELP + """
 
 Four kinds of data (one per run):
-  fit RIG.toml DATA.csv        stepped sines (docs/measured-data.md): --params (default
+  fit RIG.toml DATA.csv ...    stepped sines (docs/measured-data.md; one file or one per
+                               sweep, each sweep's label once): --params (default
                                stretch,attachment.damping; names as `tolerance --param`)
   fit RIG.toml --jumps J.csv   jump frequencies only (columns sweep, direction up/down = the
                                jump's direction in amplitude, f_hz; optional sd_hz,
@@ -52,7 +53,8 @@ examples:
 
 def add_arguments(p):
     c.add_rig(p, optional=True)
-    p.add_argument("data", metavar="DATA.csv", nargs="?", help="measured stepped sines")
+    p.add_argument("data", metavar="DATA.csv", nargs="*",
+                   help="measured stepped sines: one file with all the sweeps, or one per sweep")
     src = p.add_argument_group("other data (instead of DATA.csv)")
     src.add_argument("--jumps", metavar="FILE.csv", help="jump frequencies")
     src.add_argument("--ringdown", metavar="FILE.csv", help="tap test: free decay of the tube")
@@ -207,12 +209,12 @@ def _run_sweeps(args, rig):
     from ..study.catalogue import load_catalogue
     from ..study.diagnose import diagnose
     from ..study.identify import fit_sweeps
-    from ..study.measured import read_sweeps
+    from ..study.measured import read_sweep_files
 
-    data = read_sweeps(args.data)
+    data = read_sweep_files(args.data)
     if args.reference_c is not None and not all(s.temperature_c is not None for s in data.sweeps):
         raise InputError("--reference-temperature", args.reference_c, f"needs a temperature_c "
-                         f"column in {args.data}; without it the flag would be ignored")
+                         f"column in {' '.join(args.data)}; without it the flag would be ignored")
     cat = load_catalogue(args.catalogue) if args.catalogue else load_catalogue()
     materials = None
     if all(s.temperature_c is not None for s in data.sweeps):
@@ -274,7 +276,8 @@ def run(args) -> int:
 
     rig = load_rig(args.rig)
     inputs = (c.rig_inputs(args.rig, rig)
-              | c.file_inputs(data=args.data, jumps=args.jumps, ringdown=args.ringdown,
+              | c.file_inputs(data=(None if not args.data else args.data if len(args.data) > 1
+                                   else args.data[0]), jumps=args.jumps, ringdown=args.ringdown,
                               catalogue_file=args.catalogue)
               | {k: getattr(args, k) for k in ("params", "box", "law", "labels", "harmonics",
                                                "loss", "seed", "reference_c", "jump_sd", "step",
@@ -288,7 +291,7 @@ def run(args) -> int:
     if mode == "data":
         res, data = _run_sweeps(args, rig)
         out, fitted = res.to_json(), res.fitted
-        what = f"Rig fitted to the stepped sines in {args.data} (isola-rig fit)."
+        what = f"Rig fitted to the stepped sines in {' '.join(args.data)} (isola-rig fit)."
         lines = _param_lines(res.params)
         fig = plots.plot_sweep_fit(res) if args.plot else None
     elif mode == "jumps":

@@ -70,6 +70,7 @@ class Sweep:
     phase_deg: np.ndarray | None = None  # deg, acceleration vs force
     settled: np.ndarray | None = None  # bool per step; None: all settled
     temperature_c: np.ndarray | None = None  # °C
+    source: str | None = None  # the file it was read from (its ``lines`` are that file's)
 
     def __post_init__(self):
         self.f_hz = np.asarray(self.f_hz, dtype=float)
@@ -352,7 +353,37 @@ def _sweep_from_rows(label: str, rows: list[dict], header: list[str], src: str) 
     _check_frequencies(label, f, lines, src)
     opt = {name: [r[name] for r in rows] for name in OPTIONAL if name in header}
     return Sweep(label=label, f_hz=np.array(f), acc=np.array([r["acc"] for r in rows]),
-                 lines=np.array(lines), **opt)
+                 lines=np.array(lines), source=src, **opt)
+
+
+def read_sweep_files(paths) -> MeasuredData:
+    """The sweeps of one or more measured-sweep files, in the order given (a lab that ran
+    each stepped sine as its own ``sweep --csv`` has a file per sweep). One file is
+    :func:`read_sweeps`; several are :func:`join_sweeps` of each."""
+    paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    if not paths:
+        raise InputError("DATA.csv", None, "missing; give one or more measured-sweep files")
+    datas = [read_sweeps(p) for p in paths]
+    return datas[0] if len(datas) == 1 else join_sweeps(datas)
+
+
+def join_sweeps(datas: Sequence[MeasuredData]) -> MeasuredData:
+    """The sweeps of several files as one data set: each sweep keeps its file (``source``,
+    whose line numbers its points carry); a label in two files is an error (a sweep is
+    known by its label in every result)."""
+    seen: dict[str, str | None] = {}
+    sweeps = []
+    for d in datas:
+        for sw in d.sweeps:
+            if sw.label in seen:
+                raise InputError("sweep", sw.label, f"is in both {seen[sw.label]} and "
+                                 f"{d.source}: give each sweep its own label (sweep --label, or "
+                                 "the file's sweep column)", d.source)
+            seen[sw.label] = d.source
+            sweeps.append(sw)
+    return MeasuredData(sweeps, source=" + ".join(str(d.source) for d in datas),
+                        columns=tuple(dict.fromkeys(c for d in datas for c in d.columns)),
+                        comments=[c for d in datas for c in d.comments])
 
 
 def check_drive_frequencies(rig, f_hz, lines, source: str | None) -> None:

@@ -780,7 +780,8 @@ class StepModel:
                  materials=None, unsettled_weight: float = UNSETTLED_WEIGHT):
         self.rig, self.data = rig, data
         self.points = points_of(data, unsettled_weight)
-        check_drive_frequencies(rig, self.points.f_hz, self.points.line, data.source)
+        for sw in data.sweeps:  # each with its own file's line numbers
+            check_drive_frequencies(rig, sw.f_hz, sw.lines, sw.source or data.source)
         self.labels = make_labels(labels, rig)
         self.labels.window_hz = (max(float(self.points.f_hz.min()) - 2.0, 0.1),
                                  float(self.points.f_hz.max()) + 2.0)
