@@ -368,3 +368,15 @@ def test_fit_with_a_temperature_column_holds_at_the_reference(tmp_path, capsys):
     assert inp["catalogue_file"] == str(DEFAULT_CATALOGUE)
     assert inp["catalogue_sha256"] == hashlib.sha256(DEFAULT_CATALOGUE.read_bytes()).hexdigest()
     assert abs(d["params"]["attachment.stretch"]["value"] - TRUTH["attachment.stretch"]) < 1e-6
+
+
+def test_a_narrow_interval_is_printed_with_the_digits_that_tell_its_ends_apart():
+    from design.commands.fit import _param_lines
+
+    p = {"attachment.stretch": {"value": 0.165e-3, "ci": [0.16497e-3, 0.16503e-3],
+                                "determined": True, "nominal": 0.15e-3}}
+    (line,) = _param_lines(p)
+    # it read "0.165 .. 0.165" (four digits for every interval)
+    assert "(95 % 0.16497 .. 0.16503; rig file 0.15)" in line
+    p["attachment.stretch"]["ci"] = [0.1644e-3, 0.1653e-3]
+    assert "(95 % 0.1644 .. 0.1653;" in _param_lines(p)[0]

@@ -187,6 +187,17 @@ def _rig_text(args, fitted, what: str, lines: list[str], prov: dict) -> str:
     return text
 
 
+def _distinct_digits(value: float, ends, least: int = 4, most: int = 8) -> int:
+    """Significant digits (``least`` to ``most``) that tell an interval's ends from each
+    other and from the value: a narrow interval printed "0.165 .. 0.165" said nothing."""
+    nums = [value] + [e for e in ends if e is not None]
+    for d in range(least, most + 1):
+        shown = [f"{x:.{d}g}" for x in nums]
+        if len(set(shown)) == len(shown):
+            return d
+    return most
+
+
 def _param_lines(params: dict) -> list[str]:
     from ..study.inputs import unit
 
@@ -197,10 +208,12 @@ def _param_lines(params: dict) -> list[str]:
         ci = get("ci")
         if ci is None:
             ci = get("ci_jacobian")
-        lo = "open" if ci[0] is None else f"{ci[0] * sc:.4g}"
-        hi = "open" if ci[1] is None else f"{ci[1] * sc:.4g}"
+        v = get("value") * sc
+        ends = [None if e is None else e * sc for e in ci]
+        digits = _distinct_digits(v, ends)
+        lo, hi = ("open" if e is None else f"{e:.{digits}g}" for e in ends)
         det = "" if get("determined") else "   NOT DETERMINED by these data"
-        out.append(f"{n} = {get('value') * sc:.5g} {disp}  (95 % {lo} .. {hi}; rig file "
+        out.append(f"{n} = {v:.{max(digits, 5)}g} {disp}  (95 % {lo} .. {hi}; rig file "
                    f"{get('nominal') * sc:.4g}){det}")
     return out
 
