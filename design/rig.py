@@ -112,11 +112,30 @@ class Geometry:
 
 
 @dataclass(frozen=True)
+class Materials:
+    """What the parts are made of, by name (optional ``[materials]``: ``line``, ``container``,
+    ``tube``): the room's drift of the pre-tension reads them (docs/environment.md). A name
+    is looked up in the catalogue's or the shipped materials where it is used; one not given
+    is the catalogue's default (nylon 6 line, PET jar, acrylic tube)."""
+
+    line: str | None = None
+    container: str | None = None
+    tube: str | None = None
+
+    def given(self) -> dict[str, str]:
+        return {k: v for k, v in asdict(self).items() if v is not None}
+
+
+MATERIAL_ROLES = ("line", "container", "tube")
+
+
+@dataclass(frozen=True)
 class Rig:
     shaker: Shaker
     attachment: Attachment
     geometry: Geometry = field(default_factory=Geometry)
     name: str = "rig"
+    materials: Materials = field(default_factory=Materials)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -238,7 +257,7 @@ def _check_dimensionless(rig: "Rig", source: str | None) -> None:
 
 def rig_from_dict(data: dict, *, name: str = "rig", source: str | None = None) -> Rig:
     """Build and validate a :class:`Rig` from a parsed TOML mapping (SI units)."""
-    _check_keys("rig", data, {"shaker", "attachment", "geometry", "name"},
+    _check_keys("rig", data, {"shaker", "attachment", "geometry", "name", "materials"},
                 {"shaker", "attachment"}, source)
     name = _check_name(data["name"], source) if "name" in data else name
     sh = _check_keys("shaker", data["shaker"], set(_SHAKER_KEYS), set(_SHAKER_KEYS), source)
@@ -246,9 +265,22 @@ def rig_from_dict(data: dict, *, name: str = "rig", source: str | None = None) -
 
     attachment = _attachment(data["attachment"], source)
     geometry = _geometry(data.get("geometry"), attachment, source)
-    rig = Rig(shaker=shaker, attachment=attachment, geometry=geometry, name=name)
+    rig = Rig(shaker=shaker, attachment=attachment, geometry=geometry, name=name,
+              materials=_materials(data.get("materials"), source))
     _check_dimensionless(rig, source)
     return rig
+
+
+def _materials(table: Any, source: str | None) -> Materials:
+    """The optional [materials] table: a material name per role."""
+    if table is None:
+        return Materials()
+    t = _check_keys("materials", table, set(MATERIAL_ROLES), set(), source)
+    for role, v in t.items():
+        if not (isinstance(v, str) and v.strip() and v == v.strip()):
+            raise InputError(f"materials.{role}", v, "must be a material's name, e.g. "
+                             '"nylon6", "pvdf", "PET" (docs/environment.md)', source)
+    return Materials(**t)
 
 
 def _attachment(at: Any, source: str | None) -> Attachment:
@@ -405,6 +437,10 @@ def rig_to_toml(rig: Rig, *, exact: bool = False) -> str:
     if g.plane_spacing is not None:
         lines.append(f"plane_spacing = {_n(g.plane_spacing)}  # m")
     lines += [f'shaker_axis = "{g.shaker_axis}"', f"gravity = {_n(g.gravity)}  # m/s²", ""]
+    if rig.materials.given():
+        lines += ["[materials]  # what the parts are made of: the room's drift (docs/environment.md)"]
+        lines += [f"{k} = {json.dumps(v, ensure_ascii=False)}" for k, v in rig.materials.given().items()]
+        lines += [""]
     text = "\n".join(lines)
     if not exact:
         import tomllib
@@ -456,6 +492,8 @@ def with_changes(rig: Rig, **changes: Any) -> Rig:
         if sec not in data or (fld not in data[sec] and not (sec == "attachment" and fld == "wire_length")):
             raise InputError("param", key, "is not an input of this rig")
         data[sec][fld] = value
+    if rig.materials.given():
+        data["materials"] = rig.materials.given()
     return rig_from_dict(data, name=rig.name)
 
 

@@ -47,3 +47,16 @@ def test_readme_links_the_paper_notes():
     assert "10.1016/j.jsv.2017.02.008" in notes  # the paper, cited by its DOI
     for item in ("Eq. (1b)", "2n", "8 ζ_s ζ μ Ω²", "0.2089", "Eq. (2)", "Fig. 9"):
         assert item in notes, item
+
+
+def test_the_readme_rig_file_is_a_rig_file():
+    """The README's rig-file example reads as one (every table in it, [materials] too)."""
+    import re
+    import tomllib
+
+    from design.rig import rig_from_dict
+
+    text = (ROOT / "README.md").read_text()
+    (block,) = [b for b in re.findall(r"```toml\n(.*?)```", text, re.S) if "[shaker]" in b]
+    rig = rig_from_dict(tomllib.loads(block))
+    assert rig.materials.line == "nylon6" and rig.geometry.plane_spacing == 0.02

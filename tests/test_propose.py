@@ -8,7 +8,7 @@ import pytest
 
 from design.rig import load_rig
 
-from shared import SMALL
+from shared import SMALL, SMALL_ROOM
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +42,29 @@ def test_table_and_files(report):
     assert {"report.md", "proposals.json", "frc-1.png", "frc-2.png", "proposal-1.toml",
             "proposal-2.toml"} <= names
     assert not any(n.startswith(".") for n in names)  # no temporary files left
+
+
+def test_a_proposed_rig_file_names_its_parts_materials_and_drift_agrees(tmp_path, capsys):
+    """drift on a proposed rig file sees the room propose saw: the file names the parts'
+    materials (it read nylon 6 for a fluorocarbon line: on the default catalogue's first
+    proposal a drift of ±0.51 mm and slack lines, against propose's ±0.065 mm)."""
+    from design.cli import main
+
+    cat = tmp_path / "room.toml"
+    cat.write_text(SMALL_ROOM)  # fluorocarbon (pvdf) lines in a ±1 K, ±2 %RH room
+    out = tmp_path / "out"
+    assert main(["propose", "--catalogue", str(cat), "--top", "1", "--out", str(out)]) == 0
+    p = json.loads((out / "proposals.json").read_text())["proposals"][0]
+    rig = load_rig(out / "proposal-1.toml")
+    assert rig.materials.line == "pvdf" and rig.materials.container and rig.materials.tube
+    d = tmp_path / "d.json"
+    assert main(["drift", str(out / "proposal-1.toml"), "--catalogue", str(cat),
+                 "--temperatures", "5", "--times", "3", "--json", str(d)]) == 0
+    capsys.readouterr()
+    worst = json.loads(d.read_text())["summary"]["worst"]
+    assert p["delta_drift"] > 0
+    assert worst["delta_drift"] == pytest.approx(p["delta_drift"], rel=1e-9)
+    assert worst["delta_range"] == pytest.approx(p["environment"]["delta_range"], rel=1e-9)
 
 
 def test_json_keys_and_provenance(report):

@@ -115,6 +115,9 @@ BAD = {
     "com offset outside tube": (GOOD + "\n[geometry]\ntube_length = 0.01\ncom_offset = 0.05\n",
                                 "geometry.com_offset"),
     "not TOML": ("[shaker\nmass = 1", "RIG"),
+    "unknown material role": (GOOD + '\n[materials]\nglue = "epoxy"\n', "materials.glue"),
+    "material not a name": (GOOD + "\n[materials]\nline = 6\n", "materials.line"),
+    "material blank": (GOOD + '\n[materials]\nline = " "\n', "materials.line"),
 }
 
 
@@ -195,3 +198,19 @@ def test_console_script_and_module_agree():
     a = subprocess.run([exe, "--help"], capture_output=True, text=True, timeout=60).stdout
     b = _cli("--help").stdout
     assert a == b and "params" in a and "frc" in a
+
+
+def test_materials_round_trip_and_survive_changes(tmp_path, table3):
+    """[materials] names what the parts are made of (the room's drift reads it); the file
+    written is the file read, and a changed input keeps them."""
+    from dataclasses import replace
+
+    from design.rig import Materials
+
+    rig = replace(table3, materials=Materials(line="pvdf", container="glass"))
+    f = tmp_path / "m.toml"
+    f.write_text(rig_to_toml(rig))
+    back = load_rig(f)
+    assert back.materials == Materials(line="pvdf", container="glass", tube=None)
+    assert with_changes(back, stretch=0.31e-3).materials == back.materials
+    assert "[materials]" not in rig_to_toml(table3)  # a rig that names none writes none

@@ -57,6 +57,32 @@ def test_temperature_interval_of_table3_in_pvdf(tmp_path, capsys):
     assert "scan limit" in capsys.readouterr().out
 
 
+def test_the_rig_files_materials_are_the_drifts_default_and_a_flag_overrides_them(tmp_path, capsys):
+    """A rig file that names its line (propose writes the parts' materials) drifts as that
+    line, as --line-material would make it; the flag stands before the file."""
+    text = open(RIG).read() + '\n[materials]\nline = "pvdf"\n'
+    named = tmp_path / "pvdf.toml"
+    named.write_text(text)
+    out = {}
+    for key, args in (("file", [str(named)]), ("flag", [RIG, "--line-material", "pvdf"]),
+                      ("override", [str(named), "--line-material", "nylon6"]),
+                      ("plain", [RIG])):
+        js = tmp_path / f"{key}.json"
+        assert main(["drift", *args, "--temperatures", "5", "--times", "3", "--json", str(js)]) == 0
+        out[key] = _json(js)
+    capsys.readouterr()
+    assert out["file"]["materials"]["line"] == "pvdf"
+    assert out["file"]["summary"] == out["flag"]["summary"]
+    assert out["override"]["materials"]["line"] == "nylon6"
+    assert out["override"]["summary"] == out["plain"]["summary"] != out["file"]["summary"]
+    # a name no catalogue has: one line naming the file's key
+    named.write_text(open(RIG).read() + '\n[materials]\nline = "unobtainium"\n')
+    assert main(["drift", str(named), "--json", str(tmp_path / "x.json")]) == 2
+    err = capsys.readouterr().err
+    assert "materials.line = 'unobtainium'" in err and err.count("\n") == 1
+    assert not (tmp_path / "x.json").exists()
+
+
 def test_sensitivity_includes_the_room(tmp_path, capsys):
     js = tmp_path / "s.json"
     assert main(["tolerance", RIG, "--points", "21", "--sensitivity", "--json", str(js)]) == 0

@@ -49,8 +49,10 @@ def check_room_unused(args, used_by: str) -> None:
     c.check_unused(args, ROOM_FLAGS, used_by, "this run does not use the room")
 
 
-def room_from_args(args):
-    """(DriftMaterials, EnvironmentBox, inputs for the provenance) from the flags."""
+def room_from_args(args, rig=None):
+    """(DriftMaterials, EnvironmentBox, inputs for the provenance) from the flags; the
+    materials the rig file names (``[materials]``) stand before the catalogue's defaults,
+    and a flag before both."""
     from ..study.catalogue import DEFAULT_CATALOGUE, load_catalogue
     from ..study.environment import box_value, drift_materials, environment_from_dict
 
@@ -61,6 +63,13 @@ def room_from_args(args):
         if v is None:
             continue
         table[key] = box_value("--" + flag.replace("_", "-"), key, v)
+    named = {} if rig is None else rig.materials.given()
+    for role, v in named.items():
+        if v not in cat.materials:
+            raise InputError(f"materials.{role}", v,
+                             f"must be one of {', '.join(sorted(cat.materials))} (the "
+                             "catalogue's materials)", getattr(args, "rig", None))
+        table[f"{role}_material"] = v
     for role in ("line", "container", "tube"):
         v = getattr(args, f"{role}_material", None)
         if v is not None:

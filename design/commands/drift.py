@@ -215,7 +215,7 @@ def run(args) -> int:
         if not 3 <= v <= 201:
             raise InputError(flag, v, "must be an integer from 3 to 201")
     rig = load_rig(args.rig)
-    materials, box, room_inputs = room_from_args(args)
+    materials, box, room_inputs = room_from_args(args, rig)
     wT = max(5.0, 2.5 * box.temperature)
     hi_h = 3 * box.hours[1] if box.hours[1] > box.reference else 10 * box.reference
     dm = drift_map(rig, materials, box, temperatures=np.linspace(-wT, wT, args.temperatures),

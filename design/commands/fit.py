@@ -233,7 +233,8 @@ def _run_sweeps(args, rig):
     if all(s.temperature_c is not None for s in data.sweeps):
         from ..study.environment import drift_materials
 
-        materials = drift_materials(cat)  # the catalogue's line, container and tube
+        # the rig file's [materials], else the catalogue's line, container and tube
+        materials = drift_materials(cat, rig=rig)
     fit = fit_sweeps(rig, data, args.params, box=_boxes(args.box), law=args.law,
                      labels=args.labels,
                      harmonics=args.harmonics, loss=args.loss, seed=args.seed,

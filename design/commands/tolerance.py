@@ -380,7 +380,7 @@ def run(args) -> int:
                          f"{room_param} is scanned with the single-harmonic model")
     args.span, patch = _scan_options(args, rig, room_param, patch)
     if room_param in ENV_PARAMS or args.sensitivity:
-        room = room_from_args(args)
+        room = room_from_args(args, rig)
         if bounds is not None and room_param in ENV_PARAMS:
             _check_room_range(room_param, bounds, room[1])
     else:

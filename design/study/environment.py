@@ -327,16 +327,20 @@ class DriftMaterials:
 
 
 def drift_materials(catalogue=None, *, line: str | None = None, container: str | None = None,
-                    tube: str | None = None) -> DriftMaterials:
+                    tube: str | None = None, rig=None) -> DriftMaterials:
     """Look up materials by name in a catalogue (its ``materials``, else the shipped data).
 
     ``line``, ``container``, ``tube`` are material names or catalogue parts (their
-    ``material``); missing ones default to the catalogue's ``[environment]``
-    ``line_material`` etc. (nylon 6 line, PET jar, acrylic tube without a catalogue).
+    ``material``); missing ones are those the ``rig`` file names (its ``[materials]``), else
+    the catalogue's ``[environment]`` ``line_material`` etc. (nylon 6 line, PET jar,
+    acrylic tube without a catalogue).
     """
     box = getattr(catalogue, "environment", None) or EnvironmentBox()
     mats = getattr(catalogue, "materials", None) or load_materials()
+    named = {} if rig is None else rig.materials.given()
     line, container, tube = (getattr(x, "material", x) for x in (line, container, tube))
+    line, container, tube = (line or named.get("line"), container or named.get("container"),
+                             tube or named.get("tube"))
     names = {"line": line or box.line_material, "container": container or box.container_material,
              "tube": tube or box.tube_material}
     for role, nm in names.items():

@@ -14,7 +14,7 @@ from dataclasses import asdict
 from typing import Any
 
 from ..physics.response import STEP_HZ
-from ..rig import Geometry, Rig, Shaker, rig_to_toml, wrapped_attachment
+from ..rig import Geometry, Materials, Rig, Shaker, rig_to_toml, wrapped_attachment
 from ..simulation.stepped import RAMP_PERIODS
 from . import constraints as cons
 from .converged import MODEL_DELTA
@@ -33,7 +33,24 @@ def design_rig(ev: Evaluation, res: SearchResult, name: str) -> Rig:
     geo = Geometry(tube_length=x["tube_length"], com_offset=x["com_offset"],
                    plane_spacing=x["plane_spacing"], shaker_axis=cat.attachment.shaker_axis,
                    gravity=cat.attachment.gravity)
-    return Rig(shaker=shaker, attachment=att, geometry=geo, name=name)
+    return Rig(shaker=shaker, attachment=att, geometry=geo, name=name,
+               materials=design_materials(ev, res))
+
+
+def design_materials(ev: Evaluation, res: SearchResult) -> Materials:
+    """What a design's parts are made of (the rig file's [materials], so that ``drift`` and
+    ``tolerance --param temperature`` on the file see the room ``propose`` saw): each part's
+    catalogue material, else the catalogue's default for its role."""
+    if res.room is not None:
+        return Materials(**res.room.materials_of(ev.index))
+    from .environment import EnvironmentBox
+
+    s, i = res.space, ev.index
+    box = getattr(res.catalogue, "environment", None) or EnvironmentBox()
+    return Materials(line=getattr(s.lines[s.li[i]], "material", None) or box.line_material,
+                     container=(getattr(s.containers[s.ci[i]], "material", None)
+                                or box.container_material),
+                     tube=getattr(s.masses[s.mi[i]].tube, "material", None) or box.tube_material)
 
 
 def parts(ev: Evaluation, res: SearchResult) -> dict[str, str]:

@@ -813,7 +813,7 @@ class StepModel:
             return None
         from .environment import EnvState, drift_materials, effective_rig
 
-        mats = materials if materials is not None else drift_materials()
+        mats = materials if materials is not None else drift_materials(rig=self.rig)
         t_sw = np.array([pts.temperature[pts.of(s)].mean() for s in range(len(pts.labels))])
         self.reference_c = float(np.mean(pts.temperature)) if reference_c is None else float(reference_c)
         self.sweep_temperature = t_sw
