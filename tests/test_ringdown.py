@@ -175,3 +175,34 @@ def test_fit_refuses_what_it_cannot_do(built):
     flat = type(rd)(rd.t_s, np.zeros_like(rd.acc), source="flat.csv")  # the file is named
     with pytest.raises(InputError, match="flat.csv': has 0 clear peaks"):
         fit_ringdown(flat, built)
+
+
+def test_a_record_that_ends_before_the_decay_reaches_the_noise_still_fits(table3):
+    """2 s of the Table 3 tube (36 cycles, to 18 % of the tap): its last tenth still rings,
+    and that ring taken as noise left 2 peaks above five times it ("has 2 clear peaks above
+    the noise"). The tail's own oscillation is taken out before its noise is measured."""
+    rd = simulate_ringdown(table3, duration=2.0, noise=0.01, law="exact", seed=1)
+    fit = fit_ringdown(rd, table3)
+    c1 = fit.results["c1"]
+    assert c1["ci"][0] <= table3.attachment.damping <= c1["ci"][1]
+    assert abs(fit.results["stretch"]["value"] - table3.attachment.stretch) < 0.5e-6
+    assert any("ends before the decay" in w for w in fit.warnings)
+
+
+@pytest.mark.drake
+@pytest.mark.slow
+def test_a_tap_test_on_the_drake_rig_gives_the_attachment(table3):
+    """The fit's 1-DOF model against the multibody rig: the head held, the tube released
+    1 mm along the axis, its centre-of-mass offset (1 mm here) coupling the axial motion to
+    the rocking modes. Measured: the Drake record is the lumped exact law's to 3e-5 (Table 3)
+    and 7.5e-5 (propose's first rig, 1.7 mm offset) of its peak; c1 and Δ back to 1e-4."""
+    from dataclasses import replace
+
+    rig = replace(table3, geometry=replace(table3.geometry, com_offset=1e-3))
+    rd = simulate_ringdown(rig, model="drake", duration=3.0, fs=1000.0, noise=0.05, seed=2)
+    ref = simulate_ringdown(rig, law="exact", duration=3.0, fs=1000.0)
+    assert np.max(np.abs(rd.acc - ref.acc)) < 4 * 0.05 + 1e-3 * np.max(np.abs(ref.acc))
+    fit = fit_ringdown(rd, rig)
+    for name, truth in (("c1", rig.attachment.damping), ("stretch", rig.attachment.stretch)):
+        lo, hi = fit.results[name]["ci"]
+        assert lo <= truth <= hi, (name, fit.results[name])

@@ -139,15 +139,38 @@ def write_ringdown(path: str | Path, rd: RingDown, prov: dict) -> None:
 
 def simulate_ringdown(rig, *, z0: float = 1e-3, duration: float = 6.0, fs: float = 2000.0,
                       noise: float = 0.0, seed: int = 0, law: str = "cubic",
-                      pre_trigger: float = 0.0) -> RingDown:
+                      pre_trigger: float = 0.0, model: str = "lumped") -> RingDown:
     """A synthetic tap test of ``rig``'s attachment alone (base fixed), for tests.
 
-    Integrates m z̈ + c₁ ż + f(z) = 0 from z(0) = ``z0`` (m), ż(0) = 0 by scipy's DOP853
-    (rtol 1e-11), f the cubic k₁z + k₃z³ (``law="cubic"``) or the lines' exact law
-    2nkz(1 - l₀/√(z² + l²)) (``"exact"``), and samples a = -z̈ = (c₁ż + f(z))/m at ``fs``
-    Hz for ``duration`` s, plus white Gaussian noise of rms ``noise`` (m/s²). With
+    ``model="lumped"``: integrates m z̈ + c₁ ż + f(z) = 0 from z(0) = ``z0`` (m), ż(0) = 0
+    by scipy's DOP853 (rtol 1e-11), f the cubic k₁z + k₃z³ (``law="cubic"``) or the lines'
+    exact law 2nkz(1 - l₀/√(z² + l²)) (``"exact"``), and samples a = -z̈ = (c₁ż + f(z))/m;
+    ``model="drake"``: the multibody rig with the head held
+    (:func:`design.multibody.tap.tap_test`; ``law`` does not apply). Sampled at ``fs`` Hz
+    for ``duration`` s, plus white Gaussian noise of rms ``noise`` (m/s²). With
     ``pre_trigger`` s of noise before the release (t < 0 in the record's own time).
     """
+    if model not in ("lumped", "drake"):
+        raise InputError("model", model, 'must be "lumped" or "drake"')
+    if model == "drake":
+        from ..multibody.tap import tap_test
+
+        t, acc = tap_test(rig, z0=z0, duration=duration, fs=fs)
+        law = "the multibody model's"
+    else:
+        t, acc = _lumped_ringdown(rig, z0, duration, fs, law)
+    if pre_trigger > 0:
+        n_pre = int(round(pre_trigger * fs))
+        t = np.concatenate([(np.arange(n_pre) - n_pre) / fs, t])
+        acc = np.concatenate([np.zeros(n_pre), acc])
+    rng = np.random.default_rng(seed)
+    acc = acc + noise * rng.standard_normal(acc.size)
+    return RingDown(t, acc, source=None,
+                    comments=[f"simulated tap test ({model}): z0 = {z0} m, {law} law, "
+                              f"noise {noise} m/s²"])
+
+
+def _lumped_ringdown(rig, z0: float, duration: float, fs: float, law: str):
     from scipy.integrate import solve_ivp
 
     from ..physics.eq1 import LAWS, physical_from_rig
@@ -164,15 +187,7 @@ def simulate_ringdown(rig, *, z0: float = 1e-3, duration: float = 6.0, fs: float
                     [z0, 0.0], method="DOP853", t_eval=t, rtol=1e-11,
                     atol=[1e-12 * z0, 1e-12 * z0 * rp.omega_s])
     z, v = sol.y
-    acc = (c1 * v + force(z)) / m
-    if pre_trigger > 0:
-        n_pre = int(round(pre_trigger * fs))
-        t = np.concatenate([(np.arange(n_pre) - n_pre) / fs, t])
-        acc = np.concatenate([np.zeros(n_pre), acc])
-    rng = np.random.default_rng(seed)
-    acc = acc + noise * rng.standard_normal(acc.size)
-    return RingDown(t, acc, source=None,
-                    comments=[f"simulated tap test: z0 = {z0} m, {law} law, noise {noise} m/s²"])
+    return t, (c1 * v + force(z)) / m
 
 
 # ----------------------------------------------------------------------------------------
@@ -229,10 +244,26 @@ def log_decrement(t, a, omega, floor, source: str | None = None) -> tuple[float,
     return max(-slope, 1e-6 * omega), math.exp(icpt), tp, ap
 
 
-def _noise_floor(a) -> float:
-    """Robust noise level of the record's last tenth (MAD), m/s²."""
-    tail = a[-max(10, a.size // 10):]
-    return 1.4826 * float(np.median(np.abs(tail - np.median(tail))))
+def _mad(x) -> float:
+    return 1.4826 * float(np.median(np.abs(x - np.median(x))))
+
+
+def _noise_floor(t, a) -> float:
+    """Robust noise level of the record's last tenth (MAD), m/s², with the tail's own
+    oscillation taken out first (its FFT frequency, a linear envelope): a record that ends
+    before the decay reaches the noise still rings there, and that ring counted as noise
+    left 2 peaks above five times it on a 2 s record of the Table 3 tube that holds 36."""
+    n = max(10, a.size // 10)
+    tt, tail = t[-n:], a[-n:]
+    raw = _mad(tail)
+    if n < 16 or not tt[-1] > tt[0]:
+        return raw
+    w = fft_peak(tt, tail)
+    tau = tt - tt.mean()
+    c, s_ = np.cos(w * tau), np.sin(w * tau)
+    X = np.column_stack([np.ones_like(tau), tau, c, s_, tau * c, tau * s_])
+    coef, *_ = np.linalg.lstsq(X, tail, rcond=None)
+    return min(raw, _mad(tail - X @ coef))
 
 
 # ----------------------------------------------------------------------------------------
@@ -397,7 +428,7 @@ def fit_ringdown(rd: RingDown, rig=None, *, mass: float | None = None, mass_sd: 
         raise InputError("t_start/t_end", (t0, t1), f"leave {int(sel.sum())} samples; at least "
                          f"{MIN_POINTS} are needed")
     t, a = rd.t_s[sel], rd.acc[sel]
-    floor = _noise_floor(a)
+    floor = _noise_floor(t, a)
     st = _starts(t, a, floor, rd.source)
     free = [0, 1, 2, 3, 4, 5] if model == "backbone" else [0, 1, 2, 3, 4]
     p = np.array([0.0, 0.0, 0.0, st["sigma"], st["omega_d"], st["beta"]])
