@@ -135,3 +135,43 @@ def test_fig9_ramped_start_follows_the_isola_and_jumps_where_hb_says(table3, frc
     assert f == 30.0 == ramp["hb_jump_hz_floquet"] and a1 > 4 * a0
     # the steps before the jump are on the lower branch, within 3 % of HB (acceptance)
     assert ramp["agreement"]["max_abs_rel"] < 0.03
+
+
+# propose's first rig of the default catalogue on 2026-12-22: an isola 13.2-30.1 Hz wide,
+# twice Table 3's, whose continuation took 93 orbits to close (the budget was 90)
+WIDE_ISOLA = """
+name = "wide"
+[shaker]
+mass = 0.352
+stiffness = 13700.0
+damping = 1.96
+force = 1.8
+[attachment]
+form = "wrapped"
+container_diameter = 0.085
+tube_diameter = 0.01
+line_diameter = 0.0003
+line_modulus = 2e9
+stretch = 0.00015
+mass = 0.0043
+pairs = 4
+damping = 0.01
+[geometry]
+tube_length = 0.03
+com_offset = 0.00174418604651
+plane_spacing = 0.015
+"""
+
+
+@pytest.mark.drake
+@pytest.mark.slow
+def test_the_full_check_closes_the_continuation_round_a_wide_isola():
+    import tomllib
+
+    from design.rig import rig_from_dict
+
+    rig = rig_from_dict(tomllib.loads(WIDE_ISOLA))
+    vr = verify_rig(rig, quick=False, progress=False)
+    assert vr.verdict
+    (line,) = [r for r in vr.reasons if "continuation" in r]
+    assert line.startswith("ok: continuation closed the curve"), line

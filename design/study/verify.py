@@ -214,6 +214,9 @@ def _orbit_checks(sim, ic: InnerCurve, quick: bool, reasons: list[str], say):
     return ok, orbits
 
 
+CONTINUATION_ORBITS_PER_HZ = 12.0
+
+
 def _continuation_check(sim, ic: InnerCurve, orbits, reasons: list[str], say):
     """Evidence 1b (full check): the continued lower-branch orbit goes round and closes."""
     from ..multibody.orbits import continue_orbits
@@ -222,7 +225,10 @@ def _continuation_check(sim, ic: InnerCurve, orbits, reasons: list[str], say):
     ext, width = ic.band_hz, hi - lo
     start = orbits[2] if len(orbits) > 2 else orbits[0]
     say("continuing the lower-branch orbit round the detached curve")
-    cont = continue_orbits(sim, start, direction=1.0, ds=0.4, ds_max=0.8, max_points=90,
+    # the closed curve takes about 5.5 orbits per hertz of band (Table 3's 7.6 Hz: 40 orbits;
+    # propose's first rig, 16.8 Hz: 93, which 90 points cut short): 12 per hertz, at least 90
+    points = max(90, math.ceil(CONTINUATION_ORBITS_PER_HZ * (ext[1] - ext[0])))
+    cont = continue_orbits(sim, start, direction=1.0, ds=0.4, ds_max=0.8, max_points=points,
                            f_bounds=(lo - 0.6 * width - 2.0, hi + 0.6 * width + 2.0),
                            budget_s=75.0)
     if cont.closed:
