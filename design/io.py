@@ -64,6 +64,20 @@ def to_jsonable(x: Any) -> Any:
     return x
 
 
+def distinct_digits(*values: float | None, least: int = 4, most: int = 8) -> int:
+    """Significant digits (``least`` to ``most``) at which the differences between the given
+    numbers (None ignored) print to within a tenth: an interval "0.165 .. 0.165" or a move
+    "34 -> 34 mm" (or "34 -> 33.99", which reads 0.01 mm) of a free length by 2 µm says
+    nothing."""
+    nums = sorted({float(v) for v in values if v is not None and math.isfinite(v)})
+    for d in range(least, most + 1):
+        shown = [float(f"{x:.{d}g}") for x in nums]
+        if all(abs((s1 - s0) - (x1 - x0)) <= 0.1 * (x1 - x0)
+               for x0, x1, s0, s1 in zip(nums, nums[1:], shown, shown[1:])):
+            return d
+    return most
+
+
 def check_writable(path: str | Path | None, flag: str = "output") -> Path | None:
     """Check before any work that an output file can be written (its folder exists)."""
     if path is None:

@@ -57,3 +57,17 @@ def test_a_rig_outside_says_why_and_every_kind_of_change_is_offered(cat):
     assert "stretch moved from 0.3 to 0.4 mm" in dg.summary
     js = dg.to_json()
     assert js["proposal"]["meets_tolerance"] and js["options"][0]["bench_test"]
+
+
+def test_a_direct_rig_is_diagnosed_in_its_own_terms():
+    """Direct lines: the pre-tension is l0, moved by micrometres. The table had no d_w to
+    print (a TypeError), and the moves read '34 -> 34 mm (-0.0 %)'."""
+    from design.report.identify import diagnosis_lines
+    from design.rig import paper_rig, with_changes
+
+    rig = paper_rig("table1")
+    a = rig.attachment
+    fitted = with_changes(rig, **{"attachment.free_length": a.free_length - 2e-6})
+    text = "\n".join(diagnosis_lines(diagnose(rig, fitted, ["attachment.free_length"])))
+    assert "free_length: 33.997 -> 33.995 mm (-0.0059 %)" in text
+    assert "l0 mm" in text and "Δ mm" not in text and "l0 tolerance" in text

@@ -380,3 +380,41 @@ def test_a_narrow_interval_is_printed_with_the_digits_that_tell_its_ends_apart()
     assert "(95 % 0.16497 .. 0.16503; rig file 0.15)" in line
     p["attachment.stretch"]["ci"] = [0.1644e-3, 0.1653e-3]
     assert "(95 % 0.1644 .. 0.1653;" in _param_lines(p)[0]
+
+
+def test_the_free_length_box_is_on_the_pre_stretch():
+    """Direct lines: the box of l0 spans half to twice the pre-stretch l - l0 (it was ±1 % of
+    l0, ±110 pre-stretches on the Table 1 rig: every screen point a slack line, Ω0 = NaN)."""
+    from design.study.lsq import parse_box
+
+    rig = load_rig(MODELS_DIR / "table1.toml")
+    a = rig.attachment
+    e = a.length - a.free_length
+    lo, hi = parse_box(rig, ["attachment.free_length"], None)["attachment.free_length"]
+    assert lo == pytest.approx(a.length - 2 * e) and hi == pytest.approx(a.length - 0.5 * e)
+    assert 0 < lo < a.free_length < hi < a.length
+
+
+@pytest.mark.slow
+def test_fit_of_a_direct_rig_fits_its_free_length_by_default(tmp_path, capsys):
+    """`fit RIG DATA` on the paper's Table 1 rig (direct lines, no stretch): the default
+    inputs are its pre-tension, l0, and c1 ('stretch' is not an input of a direct attachment,
+    and the default --params was an error there). Data: the lumped exact law, 2 % noise."""
+    from design.study.measured import simulate_measurement
+
+    rig = load_rig(MODELS_DIR / "table1.toml")
+    a = rig.attachment
+    truth = {"attachment.free_length": a.free_length - 2e-6, "attachment.damping": 1.2 * a.damping}
+    built = with_changes(rig, **truth)
+    csv = tmp_path / "t1.csv"
+    simulate_measurement(built, [(10.0, 45.0, 0.5, "rest"), (26.5, 33.8, 0.25, "ramp"),
+                                 (26.5, 19.3, 0.25, "ramp")], model="lumped", force="exact",
+                         noise=0.02, seed=1, labels=["a", "b", "c"], path=csv)
+    js = tmp_path / "f.json"
+    rc, out, err = _run(["fit", MODELS_DIR / "table1.toml", csv, "--json", js], capsys)
+    assert rc == 0, err
+    p = json.loads(js.read_text())["params"]
+    assert list(p) == ["attachment.free_length", "attachment.damping"]
+    for name, v in truth.items():
+        lo, hi = p[name]["ci"]
+        assert lo <= v <= hi, (name, p[name])

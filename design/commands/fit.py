@@ -7,6 +7,7 @@ from pathlib import Path
 
 from . import _common as c
 from ..errors import InputError
+from ..io import distinct_digits
 
 HELP = "as-built parameters from measured stepped sines, jumps, a tap test or the bare shaker"
 DESCRIPTION = HELP + """
@@ -14,7 +15,8 @@ DESCRIPTION = HELP + """
 Four kinds of data (one per run):
   fit RIG.toml DATA.csv ...    stepped sines (docs/measured-data.md; one file or one per
                                sweep, each sweep's label once): --params (default
-                               stretch,attachment.damping; names as `tolerance --param`)
+                               stretch,attachment.damping; free_length for direct lines;
+                               names as `tolerance --param`)
   fit RIG.toml --jumps J.csv   jump frequencies only (columns sweep, direction up/down = the
                                jump's direction in amplitude, f_hz; optional sd_hz,
                                sweep_direction)
@@ -60,7 +62,8 @@ def add_arguments(p):
     src.add_argument("--ringdown", metavar="FILE.csv", help="tap test: free decay of the tube")
     src.add_argument("--shaker", metavar="FILE.csv", help="bare-shaker stepped sine (no rig file)")
     p.add_argument("--params", metavar="NAMES",
-                   help="inputs to fit, comma-separated (default stretch,attachment.damping)")
+                   help="inputs to fit, comma-separated (default: the lines' pre-tension, "
+                        "stretch or for direct lines free_length, and attachment.damping)")
     p.add_argument("--box", action="append", metavar="NAME=LO:HI",
                    help="search box of an input, SI units (repeatable)")
     p.add_argument("--out", metavar="FILE.toml", help="write the fitted rig (shaker) file")
@@ -96,7 +99,7 @@ def add_arguments(p):
 
 # the flags of each kind of data (argparse default None: "given" is "not None"), with the
 # value a run that uses the flag takes when it is not given
-_FLAGS = {"params": ("--params", ("data", "jumps"), "stretch,attachment.damping"),
+_FLAGS = {"params": ("--params", ("data", "jumps"), None),  # None: the rig's default_params
           "box": ("--box", ("data", "jumps"), []),
           "law": ("--law", ("data", "jumps"), "exact"),
           "labels": ("--labels", ("data", "jumps"), "mhb"),
@@ -187,17 +190,6 @@ def _rig_text(args, fitted, what: str, lines: list[str], prov: dict) -> str:
     return text
 
 
-def _distinct_digits(value: float, ends, least: int = 4, most: int = 8) -> int:
-    """Significant digits (``least`` to ``most``) that tell an interval's ends from each
-    other and from the value: a narrow interval printed "0.165 .. 0.165" said nothing."""
-    nums = [value] + [e for e in ends if e is not None]
-    for d in range(least, most + 1):
-        shown = [f"{x:.{d}g}" for x in nums]
-        if len(set(shown)) == len(shown):
-            return d
-    return most
-
-
 def _param_lines(params: dict) -> list[str]:
     from ..study.inputs import unit
 
@@ -210,7 +202,7 @@ def _param_lines(params: dict) -> list[str]:
             ci = get("ci_jacobian")
         v = get("value") * sc
         ends = [None if e is None else e * sc for e in ci]
-        digits = _distinct_digits(v, ends)
+        digits = distinct_digits(v, *ends)  # a narrow interval's ends told apart
         lo, hi = ("open" if e is None else f"{e:.{digits}g}" for e in ends)
         det = "" if get("determined") else "   NOT DETERMINED by these data"
         out.append(f"{n} = {v:.{max(digits, 5)}g} {disp}  (95 % {lo} .. {hi}; rig file "

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..io import distinct_digits
 from ..physics.params import rig_params
 from ..physics.response import rig_frc
 from .plots import plot_frc
@@ -265,28 +266,43 @@ def plot_ringdown_fit(rd, fit, title: str | None = None):
 # Text: the diagnosis table (the style of propose's)
 # ----------------------------------------------------------------------------------------
 
-def _mm(v):
+def _mm(v, digits: int = 3):
     if v is None:
         return "-"
     if v == float("inf"):
         return "open"
-    return f"{v * 1e3:.3g}"
+    return f"{v * 1e3:.{digits}g}"
+
+
+def _percent(rel: float) -> str:
+    """A relative change in per cent: one decimal, or two significant digits below 0.1 %
+    (the free length's -0.0059 % read "-0.0 %")."""
+    p = 100 * rel
+    return f"{p:+.2g} %" if 0 < abs(p) < 0.1 else f"{p:+.1f} %"
 
 
 def diagnosis_rows(dg) -> tuple[list[list[str]], list[str]]:
     """Rows of the options table: the change, Δ, F, d_w, γ-margin, Δ margins, isola band,
     start frequency, jumps up/down, whether the Δ margins meet the tolerance."""
-    headers = ["#", "change", "Δ mm", "F N", "d_w mm", "margin", "Δ margin -/+ mm", "isola Hz",
-               "start Hz", "jumps Hz up/down", "tolerance"]
+    # direct lines: the pre-tension input is the free length l0, and there is no d_w
+    direct = any(o.rig is not None and o.rig.attachment.form != "wrapped" for o in dg.options)
+    pre = "l0" if direct else "Δ"
+    headers = ["#", "change", f"{pre} mm", "F N", "d_w mm", "margin", f"{pre} margin -/+ mm",
+               "isola Hz", "start Hz", "jumps Hz up/down", "tolerance"]
     rows = []
+    # the pre-tension column with the digits that tell the options apart (l0 34 mm for all)
+    pre_mm = {c["nominal"] * c["scale"] for c in dg.causes if c["name"] in ("stretch", "free_length")}
+    digits = distinct_digits(*(pre_mm | {o.delta * 1e3 for o in dg.options if o.delta is not None}),
+                             least=3)
     for k, o in enumerate(dg.options, start=1):
         bt = o.bench or {}
         tests = {t["direction"]: t for t in bt.get("tests", [])}
         band = o.band_hz
         dm = o.delta_margins
-        rows.append([str(k), o.change, _mm(o.delta),
+        rows.append([str(k), o.change, _mm(o.delta, digits),
                      "-" if o.rig is None else f"{o.rig.shaker.force:.3g}",
-                     "-" if o.rig is None else f"{o.rig.attachment.line_diameter * 1e3:.3g}",
+                     ("-" if o.rig is None or o.rig.attachment.line_diameter is None
+                      else f"{o.rig.attachment.line_diameter * 1e3:.3g}"),
                      f"{o.margin:.3f}" if o.margin > -1e300 else "none",
                      "-" if dm is None else f"{_mm(dm[0])} / {_mm(dm[1])}",
                      "-" if band is None else f"{band[0]:.1f}-{band[1]:.1f}",
@@ -305,12 +321,14 @@ def diagnosis_lines(dg) -> list[str]:
         out.append("  what moved (each fitted input alone back at the rig file's value):")
         for c in dg.causes:
             mc = "-" if c["margin_change"] is None else f"{c['margin_change']:+.3g}"
-            out.append(f"    {c['name']}: {c['nominal'] * c['scale']:.4g} -> "
-                       f"{c['fitted'] * c['scale']:.4g} {c['unit']} "
-                       f"({100 * (c['moved_rel'] or 0):+.1f} %), γ-margin {mc}")
+            a, b = c["nominal"] * c["scale"], c["fitted"] * c["scale"]
+            d = distinct_digits(a, b)  # a free length moved by 2 µm read "34 -> 34 mm"
+            out.append(f"    {c['name']}: {a:.{d}g} -> {b:.{d}g} {c['unit']} "
+                       f"({_percent(c['moved_rel'] or 0)}), γ-margin {mc}")
     if dg.options:
-        out.append(f"  changes (Δ tolerance {dg.tolerance * 1e3:.3g} mm; margin: ln distance of γ "
-                   "to the nearer end of its inner interval):")
+        direct = any(o.rig is not None and o.rig.attachment.form != "wrapped" for o in dg.options)
+        out.append(f"  changes ({'l0' if direct else 'Δ'} tolerance {dg.tolerance * 1e3:.3g} mm; "
+                   "margin: ln distance of γ to the nearer end of its inner interval):")
         rows, headers = diagnosis_rows(dg)
         out += ["    " + line for line in table(rows, headers, align="rl" + "r" * 9)]
         if dg.proposal is not None and dg.proposal.bench:

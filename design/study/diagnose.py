@@ -36,10 +36,11 @@ import math
 from dataclasses import dataclass, field
 
 from ..errors import InputError
+from ..io import distinct_digits
 from ..physics.isola import gamma_intervals, margin
 from ..physics.params import rig_params
 from ..rig import Rig
-from .inputs import model_inputs, rig_with, short_name, unit
+from .inputs import model_inputs, pretension_input, rig_with, short_name, unit
 
 PATCH_STACK_LIMIT = 6  # patches per stack considered
 
@@ -96,17 +97,13 @@ def _margin(rig: Rig) -> float:
     return float(margin(rig_params(rig).dimensionless))
 
 
-def _pretension(rig: Rig) -> str:
-    return "attachment.stretch" if rig.attachment.form == "wrapped" else "attachment.free_length"
-
-
 def _delta_interval(rig: Rig, points: int = 41):
     """(interval, (margin below, margin above), the Δ of the largest γ-margin) of the
     pre-tension input, m; a margin is inf at an open end (the isola persists to the end of
     the scan, Δ → 0 for a slacker line). Interval and margins None outside."""
     from .tolerance import tolerance_interval
 
-    res = tolerance_interval(rig, _pretension(rig), points=points)
+    res = tolerance_interval(rig, pretension_input(rig), points=points)
     best = max((s for s in res.scan if s["valid"]), key=lambda s: s["margin"], default=None)
     x_best = None if best is None or best["margin"] <= 0 else best["x"]
     if res.interval is None:
@@ -160,7 +157,7 @@ def _option(kind: str, change: str, size: float, rig: Rig | None, tol: float) ->
     iv, dm, _ = _delta_interval(rig) if m > 0 else (None, None, None)
     bench, band = _bench(rig) if m > 0 else ({}, None)
     ok = dm is not None and min(dm) >= tol
-    d = model_inputs(rig)[_pretension(rig)]
+    d = model_inputs(rig)[pretension_input(rig)]
     return Option(kind, change, size, rig, d, m, dm, band, bench, ok)
 
 
@@ -319,7 +316,7 @@ def diagnose(nominal: Rig, fitted: Rig, names: list[str], catalogue=None,
 
 
 def _summary(verdict, fitted, iv, dm, tol, causes, proposal) -> str:
-    n = _pretension(fitted)
+    n = pretension_input(fitted)
     _, disp, sc = unit(n)
     v = model_inputs(fitted)[n]
     def m(x, end):
@@ -343,8 +340,10 @@ def _summary(verdict, fitted, iv, dm, tol, causes, proposal) -> str:
     top = [c for c in causes if c["margin_change"]]
     if top and verdict != "ok":
         c = top[0]
-        s += (f"; the largest cause: {c['name']} moved from {c['nominal'] * c['scale']:.4g} to "
-              f"{c['fitted'] * c['scale']:.4g} {c['unit']} (γ-margin change {c['margin_change']:+.3g})")
+        a, b = c["nominal"] * c["scale"], c["fitted"] * c["scale"]
+        d = distinct_digits(a, b)  # a free length moved by 2 µm read "34 to 34 mm"
+        s += (f"; the largest cause: {c['name']} moved from {a:.{d}g} to {b:.{d}g} {c['unit']} "
+              f"(γ-margin change {c['margin_change']:+.3g})")
     if verdict != "ok":
         s += "; proposed: " + (proposal.change if proposal else "no catalogue change meets the "
                                 "tolerance (see the options)")

@@ -49,6 +49,12 @@ def model_inputs(rig: Rig) -> dict[str, float]:
     return out
 
 
+def pretension_input(rig: Rig) -> str:
+    """The input that sets the lines' pre-tension: the stretch Δ of a wrapped attachment,
+    the free length l0 of direct lines."""
+    return "attachment.stretch" if rig.attachment.form == "wrapped" else "attachment.free_length"
+
+
 def resolve_input(rig: Rig, name: str, flag: str = "--param") -> str:
     """The canonical ``section.field`` of a model input named ``name`` (bare or qualified)."""
     inputs = model_inputs(rig)

@@ -47,7 +47,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..rig import Rig
-from .inputs import model_inputs, rig_with, unit
+from .inputs import model_inputs, pretension_input, rig_with, unit
 from .lsq import (Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
                   parse_box, resolve_params, value_of)
 from .measured import cell_frequency, cell_number, check_drive_frequencies, check_label, read_table
@@ -281,7 +281,7 @@ class JumpFit:
                 "labels": self.labels, "seconds": self.seconds, "notes": self.notes}
 
 
-def fit_jumps(rig: Rig, data: JumpData, params: Sequence[str] | str = ("stretch", "attachment.damping"),
+def fit_jumps(rig: Rig, data: JumpData, params: Sequence[str] | str | None = None,
               *, box: dict | None = None, labels: str | Labels = "mhb:exact",
               sd: float = DEFAULT_SD, step_hz: float = DEFAULT_STEP, screen: int = 32,
               starts: int = 3, seed: int = 0, profile: bool = True) -> JumpFit:
@@ -295,6 +295,8 @@ def fit_jumps(rig: Rig, data: JumpData, params: Sequence[str] | str = ("stretch"
     if step_hz > MAX_STEP:
         raise InputError("--step", step_hz, f"must be at most {MAX_STEP:g} Hz (a stepped sine's "
                          "frequency step)")
+    if params is None:  # the lines' pre-tension and c1, as the sweep fit
+        params = (pretension_input(rig), "attachment.damping")
     names = resolve_params(rig, params)
     bx = parse_box(rig, names, box)
     lab = make_labels(labels, rig)

@@ -24,7 +24,7 @@ from ..rig import Rig
 from .inputs import model_inputs, resolve_input
 
 # the default box: (low, high) factors on the nominal value
-BOX = {"attachment.stretch": (0.5, 2.0), "attachment.free_length": (0.99, 1.01),
+BOX = {"attachment.stretch": (0.5, 2.0),  # the free length's: on its pre-stretch (parse_box)
        "attachment.damping": (0.2, 5.0), "shaker.force": (0.5, 2.0),
        "shaker.damping": (0.5, 2.0), "shaker.stiffness": (0.8, 1.25),
        "attachment.line_modulus": (0.5, 2.0), "attachment.mass": (0.8, 1.25),
@@ -85,6 +85,11 @@ def parse_box(rig: Rig, names: list[str], box: dict | None) -> dict[str, tuple[f
             lo, hi = (float(x) for x in given[n])
             if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
                 raise InputError("--box", f"{n}={lo}:{hi}", "must be 0 < LO < HI (SI units)")
+        elif n == "attachment.free_length":
+            # direct lines: the pre-stretch e = l - l0 between half and twice the file's, as
+            # the wrapped stretch (±1 % of l0 was ±110 e on the Table 1 rig: slack lines)
+            e = rig.attachment.length - v0
+            lo, hi = rig.attachment.length - 2.0 * e, rig.attachment.length - 0.5 * e
         else:
             f0, f1 = BOX.get(n, DEFAULT_BOX)
             lo, hi = v0 * f0, v0 * f1
