@@ -418,3 +418,14 @@ def test_fit_of_a_direct_rig_fits_its_free_length_by_default(tmp_path, capsys):
     for name, v in truth.items():
         lo, hi = p[name]["ci"]
         assert lo <= v <= hi, (name, p[name])
+
+
+def test_determined_means_a_quarter_of_what_the_input_sets():
+    """An interval of l0 is judged against the pre-stretch l - l0 it sets, not l0: ±1 µm on
+    the Table 1 rig's 34 mm l0 is 3e-5 of it but a third of its 3 µm pre-stretch."""
+    from design.study.inputs import half_width
+
+    rig = load_rig(MODELS_DIR / "table1.toml")
+    l0 = rig.attachment.free_length
+    assert half_width(rig, "attachment.free_length", l0, l0 - 1e-6, l0 + 1e-6) == pytest.approx(1 / 3, rel=1e-3)
+    assert half_width(rig, "attachment.damping", 0.02, 0.015, 0.025) == pytest.approx(0.25)

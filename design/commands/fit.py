@@ -202,11 +202,12 @@ def _param_lines(params: dict) -> list[str]:
             ci = get("ci_jacobian")
         v = get("value") * sc
         ends = [None if e is None else e * sc for e in ci]
-        digits = distinct_digits(v, *ends)  # a narrow interval's ends told apart
+        nom = get("nominal") * sc
+        digits = distinct_digits(v, *ends, nom)  # a narrow interval's ends told apart
         lo, hi = ("open" if e is None else f"{e:.{digits}g}" for e in ends)
         det = "" if get("determined") else "   NOT DETERMINED by these data"
         out.append(f"{n} = {v:.{max(digits, 5)}g} {disp}  (95 % {lo} .. {hi}; rig file "
-                   f"{get('nominal') * sc:.4g}){det}")
+                   f"{nom:.{digits}g}){det}")
     return out
 
 

@@ -45,9 +45,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..io import distinct_digits
 from ..rig import Rig
 from ..simulation.stepped import JUMP_RATIO, detect_jumps
-from .inputs import model_inputs, pretension_input, rig_with, unit
+from .inputs import half_width, model_inputs, pretension_input, rig_with, unit
 from .measured import MeasuredData, simulated_law
 from .lsq import (LOSSES, Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
                   parse_box, resolve_params, robust_variance, value_of)
@@ -594,7 +595,7 @@ def _assemble_fit(rig, data, model, obj, sol, x, cost, iv, sols, bx, nominal, na
         value = theta[n]
         ends = ci if ci is not None else (value_of(v0, jl), value_of(v0, jh))
         closed = ends[0] is not None and ends[1] is not None
-        determined = closed and (ends[1] - ends[0]) / (2 * value) <= UNDETERMINED
+        determined = closed and half_width(rig, n, value, *ends) <= UNDETERMINED
         params[n] = FitParam(n, value, v0, ci, (value_of(v0, jl), value_of(v0, jh)), bx[n],
                              bool(determined), unit(n)[0])
         if not determined:
@@ -629,8 +630,9 @@ RINGDOWN_HINT = ("a ring-down (tap test with the shaker head held still: isola-r
 def _undetermined_note(name: str, p: FitParam) -> str:
     _, disp, scale = unit(name)
     ends = p.ci if p.ci is not None else p.ci_jacobian
-    lo = "open (box edge)" if ends[0] is None else f"{ends[0] * scale:.4g}"
-    hi = "open (box edge)" if ends[1] is None else f"{ends[1] * scale:.4g}"
+    d = distinct_digits(p.value * scale, *(None if e is None else e * scale for e in ends))
+    lo = "open (box edge)" if ends[0] is None else f"{ends[0] * scale:.{d}g}"
+    hi = "open (box edge)" if ends[1] is None else f"{ends[1] * scale:.{d}g}"
     hint = f"; {RINGDOWN_HINT}" if name in ("attachment.damping", "attachment.stretch") else ""
     return (f"{name} is not determined by these sweeps: 95 % interval {lo} .. {hi} {disp}"
             f"{hint}")

@@ -55,6 +55,14 @@ def pretension_input(rig: Rig) -> str:
     return "attachment.stretch" if rig.attachment.form == "wrapped" else "attachment.free_length"
 
 
+def half_width(rig: Rig, name: str, value: float, lo: float, hi: float) -> float:
+    """An interval's half-width relative to what the input sets: the value itself, but for
+    the free length l0 of direct lines the pre-stretch l - l0 (±1 µm on a 34 mm l0 is 3e-5
+    of it and a third of a 3 µm pre-stretch)."""
+    ref = rig.attachment.length - value if name == "attachment.free_length" else value
+    return (hi - lo) / (2 * ref)
+
+
 def resolve_input(rig: Rig, name: str, flag: str = "--param") -> str:
     """The canonical ``section.field`` of a model input named ``name`` (bare or qualified)."""
     inputs = model_inputs(rig)

@@ -46,8 +46,9 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
+from ..io import distinct_digits
 from ..rig import Rig
-from .inputs import model_inputs, pretension_input, rig_with, unit
+from .inputs import half_width, model_inputs, pretension_input, rig_with, unit
 from .lsq import (Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
                   parse_box, resolve_params, value_of)
 from .measured import cell_frequency, cell_number, check_drive_frequencies, check_label, read_table
@@ -365,14 +366,16 @@ def _assemble(rig, data, obj, sol, x, jac, sols, bx, nominal, names, lab, profil
         ci = None if prof is None else [value_of(v0, e) for e in prof]
         jl, jh = iv["jac_ci"][i]
         closed = ci is not None and None not in ci
-        determined = bool(closed and (ci[1] - ci[0]) / (2 * theta[n]) <= 0.25)
+        determined = bool(closed and half_width(rig, n, theta[n], *ci) <= 0.25)
         params[n] = {"value": theta[n], "ci": ci, "ci_method": "profile likelihood",
                      "ci_jacobian": [value_of(v0, jl), value_of(v0, jh)], "nominal": v0,
                      "unit": unit(n)[0], "box": list(bx[n]), "determined": determined}
         if not determined:
             _, disp, sc = unit(n)
-            lo = "open" if ci is None or ci[0] is None else f"{ci[0] * sc:.4g}"
-            hi = "open" if ci is None or ci[1] is None else f"{ci[1] * sc:.4g}"
+            d = distinct_digits(theta[n] * sc, *(None if ci is None or e is None else e * sc
+                                                for e in (ci or (None, None))))
+            lo = "open" if ci is None or ci[0] is None else f"{ci[0] * sc:.{d}g}"
+            hi = "open" if ci is None or ci[1] is None else f"{ci[1] * sc:.{d}g}"
             notes.append(f"{n} is not determined by these jumps: 95 % interval {lo} .. {hi} {disp}")
     if dof < 0:
         notes.append(f"{len(names)} parameters from {int(used.sum())} jumps: underdetermined")
