@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _common as c
+from ..io import distinct_digits
 from ._room import add_room_arguments, check_room_unused, room_from_args
 from ..errors import InputError
 
@@ -124,7 +125,9 @@ def _print_interval(res, rig) -> None:
     from ..study.inputs import unit
 
     _, disp, scale = (None, res.unit, 1.0) if res.param in ROOM_PARAMS else unit(res.param)
-    c.echo(f"rig {rig.name}: {res.name} = {_fmt(res.value, scale)} {disp} "
+    d = 4 if res.interval is None else distinct_digits(
+        *(v * scale for v in (res.interval[0], res.value, res.interval[1])))
+    c.echo(f"rig {rig.name}: {res.name} = {_fmt(res.value, scale, d)} {disp} "
            f"(scanned {_fmt(res.scan_range[0], scale)} … {_fmt(res.scan_range[1], scale)} {disp}, "
            f"{len(res.scan)} points)")
     if res.interval is None:

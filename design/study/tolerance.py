@@ -29,10 +29,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
+from ..io import distinct_digits
 from ..physics.params import rig_params
 from ..rig import Rig
 from .executors import map_chunks
-from .inputs import model_inputs, resolve_input, rig_with, short_name, unit
+from .inputs import model_inputs, pretension_input, resolve_input, rig_with, short_name, unit
 
 DEFAULT_PATCH = 0.05e-3  # m: a thin plastic patch (Section 4 sets Δ with patches of known thickness)
 # a patch is a shim from a film of 1 µm to a plate of 10 mm (the stretch itself stays below
@@ -47,7 +48,7 @@ MAX_SCAN_POINTS = 10000
 
 def default_param(rig: Rig) -> str:
     """The pre-tension input: ``stretch`` for a wrapped rig, ``free_length`` for direct lines."""
-    return "attachment.stretch" if rig.attachment.form == "wrapped" else "attachment.free_length"
+    return pretension_input(rig)
 
 
 def scan_param(rig: Rig, param: str | None) -> str:
@@ -267,10 +268,11 @@ class ToleranceResult:
         if self.interval is None:
             return f"no isola at {self.name} = {self.value * scale:.4g} {disp}"
         lo, hi = (v * scale for v in self.interval)
-        left = (f"{self.name} down to {lo:.4g} {disp} (scan limit)" if self.open_ends[0]
-                else f"{lo:.4g} {disp} < {self.name}")
-        right = (f"up to {hi:.4g} {disp} (scan limit)" if self.open_ends[1]
-                 else f"< {hi:.4g} {disp}")
+        d = distinct_digits(lo, self.value * scale, hi)  # l0 33.99 < 34 mm said nothing
+        left = (f"{self.name} down to {lo:.{d}g} {disp} (scan limit)" if self.open_ends[0]
+                else f"{lo:.{d}g} {disp} < {self.name}")
+        right = (f"up to {hi:.{d}g} {disp} (scan limit)" if self.open_ends[1]
+                 else f"< {hi:.{d}g} {disp}")
         if self.open_ends[0]:
             return f"isola for {left}, {right}".replace(", <", ", below").replace(", up", ", and up")
         return f"isola for {left} {right}"
