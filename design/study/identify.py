@@ -124,8 +124,8 @@ def predicted_sweeps(rig: Rig, sweeps, *, law: str = "exact", harmonics: int = 7
                                                           np.full(f.size, rig.shaker.force))))
     data = MeasuredData(out)
     corr = Corrections(law, harmonics) if harmonics > 1 else None
-    model = StepModel(rig, data, labels=f"mhb:{law}", corrections=corr)
-    model.early = False  # the amplitudes are placeholders: the branch ends where the model says
+    # early=False: the amplitudes are placeholders, so each branch ends where the model says
+    model = StepModel(rig, data, labels=f"mhb:{law}", corrections=corr, early=False)
     if corr is not None:
         corr.anchor(rig, model, {})
     pred = model.predict({})

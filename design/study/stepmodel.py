@@ -777,7 +777,8 @@ class StepModel:
 
     def __init__(self, rig: Rig, data: MeasuredData, *, labels: str | Labels = "slow_flow",
                  corrections: Corrections | None = None, reference_c: float | None = None,
-                 materials=None, unsettled_weight: float = UNSETTLED_WEIGHT):
+                 materials=None, unsettled_weight: float = UNSETTLED_WEIGHT,
+                 early: bool = True):
         self.rig, self.data = rig, data
         self.points = points_of(data, unsettled_weight)
         for sw in data.sweeps:  # each with its own file's line numbers
@@ -788,7 +789,7 @@ class StepModel:
         self.corrections = corrections
         # the measured amplitude decides a step that may have left its branch early (module
         # docstring); off for data without amplitudes (predicted_sweeps)
-        self.early = True
+        self.early = early
         self.base = model_inputs(rig)
         pts = self.points
         nsw = len(pts.labels)
@@ -1022,8 +1023,8 @@ def _continue(prev_slots, prev_A, cur, slots_k, A_k) -> int | None:
     return _root_of(slots_k, MAIN)
 
 
-def _branch_end_within(i, idx, pts: Points, A, slots, stable, g: Group, cur: str, j: int):
-    """(True, ended) when the branch ``cur`` (root ``j`` at point idx[i], stable there) ends
+def _branch_end_within(i, idx, pts: Points, A, slots, stable, g: Group, cur: str):
+    """(True, ended) when the branch ``cur`` (stable at point idx[i]) ends
     or loses stability less than the step just taken ahead of point idx[i]: the next point
     of the sweep, no farther than that step, is off it (``ended``: the root is gone, a
     fold), or the model's boundary of the detached curve's lower branch or the main curve's
@@ -1063,7 +1064,7 @@ def _early_landing(i, idx, pts: Points, A, slots, stable, g: Group, cur: str, j:
               and np.isfinite(A[k, m])]
     if not others:
         return None
-    near, ended = _branch_end_within(i, idx, pts, A, slots, stable, g, cur, j)
+    near, ended = _branch_end_within(i, idx, pts, A, slots, stable, g, cur)
     if not near:
         return None
     m = min(others, key=lambda m: abs(math.log(A[k, m] / A[k, j])))
