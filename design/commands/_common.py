@@ -176,6 +176,8 @@ def file_inputs(**paths) -> dict:
     out = {}
     for name, path in paths.items():
         base = name[:-len("_file")] if name.endswith("_file") else name
+        if isinstance(path, (list, tuple)) and len(path) == 1:  # one file: its path, as before
+            path = path[0]
         if isinstance(path, (list, tuple)):  # several files (DATA.csv ...): lists, in order
             out[name] = [str(p) for p in path]
             out[f"{base}_sha256"] = [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in path]
@@ -184,6 +186,12 @@ def file_inputs(**paths) -> dict:
         if path is not None:
             out[f"{base}_sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     return out
+
+
+# a predicted jump marked early (design.study.stepmodel, early departures), as compare and
+# fit print it
+EARLY_JUMP = (" (early: the step ends within a step of the branch's end and the measured "
+              "point is already on the landing branch)")
 
 
 def echo(line: str = "") -> None:

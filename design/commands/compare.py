@@ -67,8 +67,7 @@ def _print(res, rig) -> None:
                f"{j.get('from_branch', '?')} -> {j.get('to_branch', '?')})")
     for j in res.jumps_predicted:
         f = "" if j.get("f_model_hz") is None else f" (boundary {j['f_model_hz']:.2f} Hz, {j['kind']})"
-        early = (" (early: the step ends within a step of the branch's end and the measured "
-                 "point is already on the landing branch)" if j.get("early") else "")
+        early = c.EARLY_JUMP if j.get("early") else ""
         c.echo(f"  predicted jump, sweep {j['sweep']}: {j['direction']} at {j['f_before_hz']:g} -> "
                f"{j['f_hz']:g} Hz{f}, {j['from_branch']} -> {j['to_branch']}{early}")
     ic = res.inner
@@ -107,8 +106,7 @@ def run(args) -> int:
     data = read_sweep_files(args.data)
     res = compare(rig, data, tol=args.tol, law=args.law, labels=args.labels)
     _print(res, rig)
-    files = args.data if len(args.data) > 1 else args.data[0]  # one file: a path, as before
-    inputs = c.rig_inputs(args.rig, rig) | c.file_inputs(data=files) | {
+    inputs = c.rig_inputs(args.rig, rig) | c.file_inputs(data=args.data) | {
         "tol": args.tol, "law": args.law, "labels": args.labels}
     c.emit_json(args, res.to_json(), inputs)
     if args.json:

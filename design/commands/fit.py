@@ -248,8 +248,7 @@ def _run_sweeps(args, rig):
                f"{jm['f_hz']:g} Hz")
     for jf in fit.jumps_fitted:
         f = "" if jf.get("f_model_hz") is None else f", boundary {jf['f_model_hz']:.2f} Hz ({jf['kind']})"
-        early = (" (early: the step ends within a step of the branch's end and the measured "
-                 "point is already on the landing branch)" if jf.get("early") else "")
+        early = c.EARLY_JUMP if jf.get("early") else ""
         c.echo(f"  fitted rig's jump, sweep {jf['sweep']}: {jf['direction']} at "
                f"{jf['f_before_hz']:g} -> {jf['f_hz']:g} Hz{f}{early}")
     c.echo("  inner detached curve observed: " + (
@@ -283,8 +282,7 @@ def run(args) -> int:
 
     rig = load_rig(args.rig)
     inputs = (c.rig_inputs(args.rig, rig)
-              | c.file_inputs(data=(None if not args.data else args.data if len(args.data) > 1
-                                   else args.data[0]), jumps=args.jumps, ringdown=args.ringdown,
+              | c.file_inputs(data=args.data or None, jumps=args.jumps, ringdown=args.ringdown,
                               catalogue_file=args.catalogue)
               | {k: getattr(args, k) for k in ("params", "box", "law", "labels", "harmonics",
                                                "loss", "seed", "reference_c", "jump_sd", "step",
