@@ -281,17 +281,20 @@ def _percent(rel: float) -> str:
     return f"{p:+.2g} %" if 0 < abs(p) < 0.1 else f"{p:+.1f} %"
 
 
+def _pretension_symbol(dg) -> str:
+    return "l0" if dg.pretension == "attachment.free_length" else "Δ"
+
+
 def diagnosis_rows(dg) -> tuple[list[list[str]], list[str]]:
     """Rows of the options table: the change, Δ, F, d_w, γ-margin, Δ margins, isola band,
     start frequency, jumps up/down, whether the Δ margins meet the tolerance."""
     # direct lines: the pre-tension input is the free length l0, and there is no d_w
-    direct = any(o.rig is not None and o.rig.attachment.form != "wrapped" for o in dg.options)
-    pre = "l0" if direct else "Δ"
+    pre = _pretension_symbol(dg)
     headers = ["#", "change", f"{pre} mm", "F N", "d_w mm", "margin", f"{pre} margin -/+ mm",
                "isola Hz", "start Hz", "jumps Hz up/down", "tolerance"]
     rows = []
     # the pre-tension column with the digits that tell the options apart (l0 34 mm for all)
-    pre_mm = {c["nominal"] * c["scale"] for c in dg.causes if c["name"] in ("stretch", "free_length")}
+    pre_mm = {c["nominal"] * c["scale"] for c in dg.causes if c["param"] == dg.pretension}
     digits = distinct_digits(*(pre_mm | {o.delta * 1e3 for o in dg.options if o.delta is not None}),
                              least=3)
     for k, o in enumerate(dg.options, start=1):
@@ -326,8 +329,7 @@ def diagnosis_lines(dg) -> list[str]:
             out.append(f"    {c['name']}: {a:.{d}g} -> {b:.{d}g} {c['unit']} "
                        f"({_percent(c['moved_rel'] or 0)}), γ-margin {mc}")
     if dg.options:
-        direct = any(o.rig is not None and o.rig.attachment.form != "wrapped" for o in dg.options)
-        out.append(f"  changes ({'l0' if direct else 'Δ'} tolerance {dg.tolerance * 1e3:.3g} mm; "
+        out.append(f"  changes ({_pretension_symbol(dg)} tolerance {dg.tolerance * 1e3:.3g} mm; "
                    "margin: ln distance of γ to the nearer end of its inner interval):")
         rows, headers = diagnosis_rows(dg)
         out += ["    " + line for line in table(rows, headers, align="rl" + "r" * 9)]

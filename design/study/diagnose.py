@@ -82,6 +82,7 @@ class Diagnosis:
     causes: list[dict]
     options: list[Option]
     proposal: Option | None
+    pretension: str = "attachment.stretch"  # the input judged: stretch, or free_length (direct)
 
     def to_json(self) -> dict:
         return {"verdict": self.verdict, "summary": self.summary,
@@ -312,7 +313,8 @@ def diagnose(nominal: Rig, fitted: Rig, names: list[str], catalogue=None,
     options = [o for o in options if o.rig is not None]
     proposal = next((o for o in options if o.ok), None)
     return Diagnosis(verdict, _summary(verdict, fitted, iv, dm, tol, causes, proposal),
-                     m_nom, m_fit, iv, dm, tol, causes, options, proposal)
+                     m_nom, m_fit, iv, dm, tol, causes, options, proposal,
+                     pretension_input(fitted))
 
 
 def _summary(verdict, fitted, iv, dm, tol, causes, proposal) -> str:
