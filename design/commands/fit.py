@@ -99,7 +99,7 @@ def add_arguments(p):
 
 # the flags of each kind of data (argparse default None: "given" is "not None"), with the
 # value a run that uses the flag takes when it is not given
-_FLAGS = {"params": ("--params", ("data", "jumps"), None),  # None: the rig's default_params
+_FLAGS = {"params": ("--params", ("data", "jumps"), None),  # None: inputs.default_params
           "box": ("--box", ("data", "jumps"), []),
           "law": ("--law", ("data", "jumps"), "exact"),
           "labels": ("--labels", ("data", "jumps"), "mhb"),

@@ -48,17 +48,13 @@ from ..errors import InputError
 from ..io import distinct_digits
 from ..rig import Rig
 from ..simulation.stepped import JUMP_RATIO, detect_jumps
-from .inputs import half_width, model_inputs, pretension_input, rig_with, unit
+from .inputs import half_width, model_inputs, rig_with, unit
 from .measured import MeasuredData, simulated_law
 from .lsq import (LOSSES, Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
                   parse_box, resolve_params, robust_variance, value_of)
 from .stepmodel import (BRANCH_OF, DETACHED_LOWER, MAIN, MAIN_HIGH, MAIN_LOW, Corrections, Labels,
                         MonodromyLabels, StepModel, make_labels)
 
-def default_params(rig: Rig) -> tuple[str, str]:
-    """What a fit identifies unless told: the lines' pre-tension (the stretch Δ, or the free
-    length l0 of direct lines) and the attachment damping c₁."""
-    return (pretension_input(rig), "attachment.damping")
 NOISE_FLOOR = 1e-3  # smallest noise scale of ln a used by the robust loss
 TOL_FLOOR = 0.05  # compare: smallest tolerance on a point's relative error (HB truncation ≤ 2.5 %)
 MIN_ISOLA_STEPS = 3  # compare: consecutive points on the lower branch that make an observation
@@ -443,7 +439,7 @@ def fit_sweeps(rig: Rig, data: MeasuredData, params: Sequence[str] | str | None 
                unsettled_weight: float = 0.3, max_rounds: int = 4,
                jump_ratio: float = JUMP_RATIO) -> SweepFit:
     """The as-built values of ``params`` from measured stepped sines (module docstring);
-    ``params`` None: :func:`default_params` (the pre-tension and c₁).
+    ``params`` None: :func:`design.study.inputs.default_params` (the pre-tension and c₁).
 
     ``harmonics``: the multi-harmonic correction's H (None or 1: first harmonic only), with
     the force ``law`` ("exact": the lines' Eq. (3), as built; "cubic": Eq. (4a), e.g. for
@@ -455,7 +451,7 @@ def fit_sweeps(rig: Rig, data: MeasuredData, params: Sequence[str] | str | None 
     t0 = time.perf_counter()
     if loss not in LOSSES:
         raise InputError("--loss", loss, f"must be one of {', '.join(LOSSES)}")
-    names = resolve_params(rig, default_params(rig) if params is None else params, data)
+    names = resolve_params(rig, params, data)
     bx = parse_box(rig, names, box)
     nominal = model_inputs(rig)
     corr = Corrections(law, harmonics) if harmonics and harmonics > 1 else None

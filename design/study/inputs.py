@@ -55,6 +55,12 @@ def pretension_input(rig: Rig) -> str:
     return "attachment.stretch" if rig.attachment.form == "wrapped" else "attachment.free_length"
 
 
+def default_params(rig: Rig) -> tuple[str, str]:
+    """What a fit identifies unless told: the lines' pre-tension (the stretch Δ, or the free
+    length l0 of direct lines) and the attachment damping c₁."""
+    return (pretension_input(rig), "attachment.damping")
+
+
 def half_width(rig: Rig, name: str, value: float, lo: float, hi: float) -> float:
     """An interval's half-width relative to what the input sets: the value itself, but for
     the free length l0 of direct lines the pre-stretch l - l0 (±1 µm on a 34 mm l0 is 3e-5

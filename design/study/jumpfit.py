@@ -48,7 +48,7 @@ import numpy as np
 from ..errors import InputError
 from ..io import distinct_digits
 from ..rig import Rig
-from .inputs import half_width, model_inputs, pretension_input, rig_with, unit
+from .inputs import half_width, model_inputs, rig_with, unit
 from .lsq import (Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
                   parse_box, resolve_params, value_of)
 from .measured import cell_frequency, cell_number, check_drive_frequencies, check_label, read_table
@@ -296,8 +296,6 @@ def fit_jumps(rig: Rig, data: JumpData, params: Sequence[str] | str | None = Non
     if step_hz > MAX_STEP:
         raise InputError("--step", step_hz, f"must be at most {MAX_STEP:g} Hz (a stepped sine's "
                          "frequency step)")
-    if params is None:  # the lines' pre-tension and c1, as the sweep fit
-        params = (pretension_input(rig), "attachment.damping")
     names = resolve_params(rig, params)
     bx = parse_box(rig, names, box)
     lab = make_labels(labels, rig)

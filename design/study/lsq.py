@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..rig import Rig
-from .inputs import model_inputs, resolve_input
+from .inputs import default_params, model_inputs, resolve_input
 
 # the default box: (low, high) factors on the nominal value
 BOX = {"attachment.stretch": (0.5, 2.0),  # the free length's: on its pre-stretch (parse_box)
@@ -53,10 +53,13 @@ POLISH_GAIN = 0.01
 POLISH_ROUNDS = 3
 
 
-def resolve_params(rig: Rig, names: Sequence[str] | str, data=None,
+def resolve_params(rig: Rig, names: Sequence[str] | str | None, data=None,
                    flag: str = "--params") -> list[str]:
-    """Canonical input names of ``names`` (a list or "a,b,c"); each once; not the force
-    when the data have a ``force_n`` column (it is measured, not fitted)."""
+    """Canonical input names of ``names`` (a list or "a,b,c"; None: the rig's
+    :func:`~design.study.inputs.default_params`); each once; not the force when the data
+    have a ``force_n`` column (it is measured, not fitted)."""
+    if names is None:
+        names = default_params(rig)
     if isinstance(names, str):
         names = [n.strip() for n in names.split(",") if n.strip()]
     if not names:
