@@ -78,6 +78,16 @@ def distinct_digits(*values: float | None, least: int = 4, most: int = 8) -> int
     return most
 
 
+def interval_ends(ends, *also: float | None, scale: float = 1.0,
+                  open_text: str = "open") -> tuple[str, str, int]:
+    """(lo, hi, digits): an interval's ends (SI, None where open) times ``scale``, printed
+    with the :func:`distinct_digits` of the ends and the numbers ``also`` (already scaled)
+    printed beside them; ``open_text`` for an open end."""
+    lo, hi = (None if e is None else e * scale for e in (ends or (None, None)))
+    d = distinct_digits(lo, hi, *also)
+    return tuple(open_text if e is None else f"{e:.{d}g}" for e in (lo, hi)) + (d,)
+
+
 def check_writable(path: str | Path | None, flag: str = "output") -> Path | None:
     """Check before any work that an output file can be written (its folder exists)."""
     if path is None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from . import _common as c
 from ..errors import InputError
-from ..io import distinct_digits
+from ..io import interval_ends
 
 HELP = "as-built parameters from measured stepped sines, jumps, a tap test or the bare shaker"
 DESCRIPTION = HELP + """
@@ -200,11 +200,8 @@ def _param_lines(params: dict) -> list[str]:
         ci = get("ci")
         if ci is None:
             ci = get("ci_jacobian")
-        v = get("value") * sc
-        ends = [None if e is None else e * sc for e in ci]
-        nom = get("nominal") * sc
-        digits = distinct_digits(v, *ends, nom)  # a narrow interval's ends told apart
-        lo, hi = ("open" if e is None else f"{e:.{digits}g}" for e in ends)
+        v, nom = get("value") * sc, get("nominal") * sc
+        lo, hi, digits = interval_ends(ci, v, nom, scale=sc)  # a narrow interval told apart
         det = "" if get("determined") else "   NOT DETERMINED by these data"
         out.append(f"{n} = {v:.{max(digits, 5)}g} {disp}  (95 % {lo} .. {hi}; rig file "
                    f"{nom:.{digits}g}){det}")

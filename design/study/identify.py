@@ -45,7 +45,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..io import distinct_digits
+from ..io import interval_ends
 from ..rig import Rig
 from ..simulation.stepped import JUMP_RATIO, detect_jumps
 from .inputs import half_width, model_inputs, rig_with, unit
@@ -626,9 +626,7 @@ RINGDOWN_HINT = ("a ring-down (tap test with the shaker head held still: isola-r
 def _undetermined_note(name: str, p: FitParam) -> str:
     _, disp, scale = unit(name)
     ends = p.ci if p.ci is not None else p.ci_jacobian
-    d = distinct_digits(p.value * scale, *(None if e is None else e * scale for e in ends))
-    lo = "open (box edge)" if ends[0] is None else f"{ends[0] * scale:.{d}g}"
-    hi = "open (box edge)" if ends[1] is None else f"{ends[1] * scale:.{d}g}"
+    lo, hi, _ = interval_ends(ends, p.value * scale, scale=scale, open_text="open (box edge)")
     hint = f"; {RINGDOWN_HINT}" if name in ("attachment.damping", "attachment.stretch") else ""
     return (f"{name} is not determined by these sweeps: 95 % interval {lo} .. {hi} {disp}"
             f"{hint}")

@@ -46,7 +46,7 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import InputError
-from ..io import distinct_digits
+from ..io import interval_ends
 from ..rig import Rig
 from .inputs import half_width, model_inputs, rig_with, unit
 from .lsq import (Solver, at_estimate_notes, distinct_starts, intervals, merge_solutions,
@@ -370,10 +370,7 @@ def _assemble(rig, data, obj, sol, x, jac, sols, bx, nominal, names, lab, profil
                      "unit": unit(n)[0], "box": list(bx[n]), "determined": determined}
         if not determined:
             _, disp, sc = unit(n)
-            d = distinct_digits(theta[n] * sc, *(None if ci is None or e is None else e * sc
-                                                for e in (ci or (None, None))))
-            lo = "open" if ci is None or ci[0] is None else f"{ci[0] * sc:.{d}g}"
-            hi = "open" if ci is None or ci[1] is None else f"{ci[1] * sc:.{d}g}"
+            lo, hi, _ = interval_ends(ci, theta[n] * sc, scale=sc)
             notes.append(f"{n} is not determined by these jumps: 95 % interval {lo} .. {hi} {disp}")
     if dof < 0:
         notes.append(f"{len(names)} parameters from {int(used.sum())} jumps: underdetermined")
