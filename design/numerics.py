@@ -1,8 +1,9 @@
 """Small numerical kernels shared by the analytical model and the simulators.
 
 One copy each of: the real roots of a cubic in closed form (the amplitude relation's cubic
-in W², the static sag of the attachment) and the classical Runge–Kutta step (Floquet
-shooting of Eq. (A.1, A.2), the Drake period map and its variational equations).
+in W², the static sag of the attachment), the classical Runge–Kutta step (Floquet
+shooting of Eq. (A.1, A.2), the Drake period map and its variational equations) and the
+robust standard deviation of a sample (the noise of measured sweeps and tap tests).
 Nothing here knows about rigs; everything works elementwise on numpy arrays.
 """
 
@@ -111,3 +112,10 @@ def complex_step_jacobian(fn: Callable[[dict], dict], x: dict, names=None) -> tu
 
 
 __all__ = ["real_cubic_roots", "rk4_step", "complex_step_jacobian"]
+
+
+def robust_sd(x) -> float:
+    """1.4826 × the median absolute deviation from the median: the standard deviation of
+    Gaussian data, unmoved by a minority of outliers or jumps."""
+    x = np.asarray(x, dtype=float)
+    return float(1.4826 * np.median(np.abs(x - np.median(x))))

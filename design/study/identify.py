@@ -46,6 +46,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import interval_ends
+from ..numerics import robust_sd
 from ..rig import Rig
 from ..simulation.stepped import JUMP_RATIO, detect_jumps
 from .inputs import half_width, model_inputs, rig_with, unit
@@ -87,7 +88,7 @@ def noise_scale(data: MeasuredData) -> float:
     d = np.concatenate(d2)
     if d.size < 5:
         return math.nan
-    return float(1.4826 * np.median(np.abs(d - np.median(d))) / math.sqrt(6.0))
+    return robust_sd(d) / math.sqrt(6.0)
 
 
 # ----------------------------------------------------------------------------------------

@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..numerics import robust_sd
 from .measured import G0, cell_number, read_table
 
 RINGDOWN_COLUMNS = ("t_s", "acc", "acc_g")
@@ -244,10 +245,6 @@ def log_decrement(t, a, omega, floor, source: str | None = None) -> tuple[float,
     return max(-slope, 1e-6 * omega), math.exp(icpt), tp, ap
 
 
-def _mad(x) -> float:
-    return 1.4826 * float(np.median(np.abs(x - np.median(x))))
-
-
 def _noise_floor(t, a) -> float:
     """Robust noise level of the record's last tenth (MAD), m/s², with the tail's own
     oscillation taken out first (its FFT frequency, a linear envelope): a record that ends
@@ -255,7 +252,7 @@ def _noise_floor(t, a) -> float:
     left 2 peaks above five times it on a 2 s record of the Table 3 tube that holds 36."""
     n = max(10, a.size // 10)
     tt, tail = t[-n:], a[-n:]
-    raw = _mad(tail)
+    raw = robust_sd(tail)
     if n < 16 or not tt[-1] > tt[0]:
         return raw
     w = fft_peak(tt, tail)
@@ -263,7 +260,7 @@ def _noise_floor(t, a) -> float:
     c, s_ = np.cos(w * tau), np.sin(w * tau)
     X = np.column_stack([np.ones_like(tau), tau, c, s_, tau * c, tau * s_])
     coef, *_ = np.linalg.lstsq(X, tail, rcond=None)
-    return min(raw, _mad(tail - X @ coef))
+    return min(raw, robust_sd(tail - X @ coef))
 
 
 # ----------------------------------------------------------------------------------------
