@@ -34,7 +34,7 @@ handles (:data:`design.physics.params.DIMENSIONLESS_RANGES`).
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -126,7 +126,7 @@ class Materials:
         return {k: v for k, v in asdict(self).items() if v is not None}
 
 
-MATERIAL_ROLES = ("line", "container", "tube")
+MATERIAL_ROLES = tuple(f.name for f in fields(Materials))  # line, container, tube
 
 
 @dataclass(frozen=True)
